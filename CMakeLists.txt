@@ -31,6 +31,8 @@ add_library(eyeray
   src/model/led.cpp
   src/model/sphere_paths.cpp
   src/model/eyelids.cpp
+  src/model/eyelashes.cpp
+  src/model/face_geometry.cpp
   src/truth/ellipse.cpp
   src/truth/ground_truth.cpp
   src/scene/json_reader.cpp

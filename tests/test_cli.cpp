@@ -463,7 +463,9 @@ TEST(CliRender, WritesEveryOutputSideBySide) {
   EXPECT_EQ(png.height, 60);
   EXPECT_EQ(png.bits, 16);
   const auto exr = eyeray::io::read_exr(out / "coverage.exr");
-  EXPECT_EQ(exr.planes.size(), 8u);  // 7 labels + glint
+  EXPECT_EQ(exr.planes.size(), 10u);  // 9 labels + glint
+  EXPECT_EQ(meta["labels"]["eyelash"], 8);
+  EXPECT_EQ(meta["labels"]["glint"], 9);
   // Nothing but the outputs: no temporary file is left behind.
   for (const auto& name : entries(out)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
 }

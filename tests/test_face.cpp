@@ -35,14 +35,14 @@ scene::Scene make(const std::string& json) { return scene::build_scene(scene::pa
 
 TEST(Face, ClosedEyeShowsNoPupilAndNoGlint) {
   const auto s = make(near_eye(R"({"closedness": 1})"));
-  ASSERT_EQ(s.face_meshes.size(), 2u);
-  const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, s.truth, s.face_meshes);
+  ASSERT_EQ(s.face.meshes.size(), 2u);
+  const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, s.truth, s.face);
   EXPECT_EQ(t.pupil.valid_count, 0);
   EXPECT_FALSE(t.pupil.ellipse.has_value());
   EXPECT_EQ(t.iris.valid_count, 0);
   for (const auto& g : t.glints) EXPECT_FALSE(g.visible);
   // And the render agrees: no pupil, iris or glint coverage anywhere.
-  const render::RayTracer tracer(s.eye, s.leds, s.face_meshes);
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
   const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, {}, 2);
   double pupil = 0.0, iris = 0.0, glint = 0.0, skin = 0.0;
   for (std::size_t k = 0; k < cov.glint.size(); ++k) {
@@ -61,7 +61,7 @@ TEST(Face, VisiblePupilFallsMonotonicallyThroughABlink) {
   int previous = 1 << 30;
   for (int k = 0; k <= 10; ++k) {
     const auto s = make(near_eye(R"({"closedness": )" + std::to_string(k / 10.0) + "}"));
-    const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {256, 0, 0}, s.face_meshes);
+    const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {256, 0, 0}, s.face);
     EXPECT_LE(t.pupil.valid_count, previous) << "closedness " << k / 10.0;
     previous = t.pupil.valid_count;
   }
@@ -72,7 +72,7 @@ TEST(Face, VisiblePupilFallsMonotonicallyThroughABlink) {
 // the reported hit is clear, the segment to just beyond it is not.
 TEST(Face, TriangleHitsAgreeWithAnIndependentTest) {
   const auto s = make(near_eye(R"({"closedness": 0.5})"));
-  const render::RayTracer tracer(s.eye, s.leds, s.face_meshes);
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
   int hits = 0;
   for (int j = 0; j < 48; ++j)
     for (int i = 0; i < 64; ++i) {
@@ -82,22 +82,25 @@ TEST(Face, TriangleHitsAgreeWithAnIndependentTest) {
       const auto hit = tracer.intersect(o, d);
       if (!hit || hit->surface != render::Surface::skin) continue;
       ++hits;
-      EXPECT_FALSE(truth::segment_hits_meshes(o, o + (hit->t - 1e-3) * d, s.face_meshes));
-      EXPECT_TRUE(truth::segment_hits_meshes(o, o + (hit->t + 1e-3) * d, s.face_meshes));
+      EXPECT_FALSE(truth::segment_hits_face(o, o + (hit->t - 1e-3) * d, s.face));
+      EXPECT_TRUE(truth::segment_hits_face(o, o + (hit->t + 1e-3) * d, s.face));
     }
   EXPECT_GT(hits, 100);
 }
 
 // The truth's occlusion flags against the rendered labels: a pupil contour point hidden by a
-// lid lies on a pixel mostly covered by skin, a visible one on a pixel with little skin
-// (points within a pixel of the lid's edge in the image are ambiguous and skipped).
+// lid or a lash lies on a pixel covered by the face (skin, lid margin, eyelash), a visible
+// one on a pixel with none of it (points within a pixel of the face's edge in the image are
+// ambiguous and skipped).
 TEST(Face, OcclusionFlagsAgreeWithTheLabels) {
   const auto s = make(near_eye(R"({"closedness": 0.55})"));
-  const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {128, 0, 0}, s.face_meshes);
-  const render::RayTracer tracer(s.eye, s.leds, s.face_meshes);
+  const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {128, 0, 0}, s.face);
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
   const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, {}, 4);
-  const int skin = static_cast<int>(render::Label::skin);
   const int width = s.camera.intrinsics().width_px;
+  std::vector<float> face(cov.coverage[0].size(), 0.0f);
+  for (const auto l : {render::Label::skin, render::Label::eyelid_margin, render::Label::eyelash})
+    for (std::size_t i = 0; i < face.size(); ++i) face[i] += cov.coverage[static_cast<int>(l)][i];
   int hidden = 0, visible = 0;
   for (const auto& p : t.pupil.points) {
     if (!p.p_img || !p.path_found || !p.front_facing || !p.inside_limbus) continue;
@@ -106,16 +109,16 @@ TEST(Face, OcclusionFlagsAgreeWithTheLabels) {
     bool mixed = false;
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
-        const float c = cov.coverage[skin][(y + dy) * width + (x + dx)];
-        mixed |= c > 0.0f && c < 1.0f;
+        const float c = face[(y + dy) * width + (x + dx)];
+        mixed |= c > 1e-6f && c < 1.0f - 1e-6f;
       }
     if (mixed) continue;
-    const float c = cov.coverage[skin][y * width + x];
+    const float c = face[y * width + x];
     if (p.unoccluded_by_face) {
-      EXPECT_EQ(c, 0.0f) << "visible point at " << p.p_img->transpose();
+      EXPECT_LT(c, 1e-6f) << "visible point at " << p.p_img->transpose();
       ++visible;
     } else {
-      EXPECT_EQ(c, 1.0f) << "hidden point at " << p.p_img->transpose();
+      EXPECT_GT(c, 1.0f - 1e-6f) << "hidden point at " << p.p_img->transpose();
       ++hidden;
     }
   }
@@ -168,7 +171,7 @@ TEST(Face, CameraAndLedsInsideALidAreRefused) {
   // The parity test: the midpoint between an inner and an outer vertex is inside the lid, a
   // point a millimetre off the outer skin is outside.
   const auto s = make(near_eye("{}"));
-  const auto& mesh = s.face_meshes[0];
+  const auto& mesh = s.face.meshes[0];
   const Vec3 c = s.eye.eyeball_centre_world();
   const std::size_t profile = mesh.positions.size() / 96;  // the default 96 columns
   for (const std::size_t v : {10 * profile + 5, 40 * profile + 12, 80 * profile + 20}) {

@@ -53,7 +53,9 @@ TEST(Materials, CoatedDiffuseIsReciprocalAndConservesEnergy) {
       const double total = m.specular_reflectance(ci) + integral;
       EXPECT_NEAR(total, m.directional_albedo(ci), 1e-8);
       EXPECT_NEAR(total, m.specular_reflectance(ci) + albedo * (1.0 - m.specular_reflectance(ci)), 1e-8);
-      if (albedo == 1.0) EXPECT_NEAR(total, 1.0, 1e-8) << "white furnace, cos_i " << ci;
+      if (albedo == 1.0) {
+        EXPECT_NEAR(total, 1.0, 1e-8) << "white furnace, cos_i " << ci;
+      }
       EXPECT_LE(total, 1.0 + 1e-12);
     }
   }

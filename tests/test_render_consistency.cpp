@@ -252,7 +252,9 @@ TEST(RenderConsistency, GlintCoverageCentroidAndAreaMatchTheAnalyticGlint) {
           EXPECT_TRUE(labelled) << "pixel " << p.transpose();
           ++inside;
         }
-        if (!in && d > 1.0) EXPECT_FALSE(labelled) << "pixel " << p.transpose();
+        if (!in && d > 1.0) {
+          EXPECT_FALSE(labelled) << "pixel " << p.transpose();
+        }
       }
     EXPECT_GT(inside, 0);
     const Eigen::Vector2d centroid(sx / area, sy / area);

@@ -80,17 +80,20 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const auto description = eyeray::scene::load_scene_file(scene_file);
+    auto description = eyeray::scene::load_scene_file(scene_file);
+    // Overrides go into the description before it is built: the seed also draws the lashes.
+    if (render_cmd->parsed()) {
+      if (spp) description.render.samples_per_pixel = *spp;
+      if (seed) description.render.seed = static_cast<std::uint64_t>(*seed);
+    }
     const auto scene = eyeray::scene::build_scene(description);
     if (validate_cmd->parsed()) {
       std::cout << scene_file << ": valid\n";
       return 0;
     }
     if (render_cmd->parsed()) {
-      auto render_description = description;
-      auto render_scene = scene;
-      if (spp) render_scene.render.samples_per_pixel = render_description.render.samples_per_pixel = *spp;
-      if (seed) render_scene.render.seed = render_description.render.seed = static_cast<std::uint64_t>(*seed);
+      const auto& render_description = description;
+      const auto& render_scene = scene;
       const int thread_count = threads.value_or(tbb::info::default_concurrency());
       tbb::global_control pool(tbb::global_control::max_allowed_parallelism,
                                static_cast<std::size_t>(thread_count));
@@ -109,7 +112,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     const auto truth = eyeray::truth::compute_ground_truth(scene.camera, scene.eye, scene.leds,
-                                                           scene.truth, scene.face_meshes);
+                                                           scene.truth, scene.face);
     const std::string text =
         eyeray::io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n";
     if (output_file.empty() || output_file == "-") {

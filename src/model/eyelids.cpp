@@ -64,15 +64,19 @@ Vec3 Eyelids::margin_point_world(Lid lid, double phi) const {
   return eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm) * d;
 }
 
-bool point_inside_mesh(const TriangleMesh& mesh, const Vec3& p) {
-  const Vec3 dir = Vec3(0.3176, 0.8794, 0.3546).normalized();  // generic: hits no edge exactly
-  int crossings = 0;
-  for (const auto& tri : mesh.triangles) {
-    const auto t = core::line_triangle_hit(p, dir, mesh.positions[tri[0]], mesh.positions[tri[1]],
-                                           mesh.positions[tri[2]]);
-    if (t && *t > 0.0) ++crossings;
-  }
-  return crossings % 2 == 1;
+Eyelids::MarginPoint Eyelids::margin_tube(Lid lid, double phi, double psi) const {
+  const double bulge = lid == Lid::upper ? -1.0 : 1.0;
+  const double t = params_.thickness_mm;
+  const double theta_m = margin_elevation(lid, phi);
+  const double rho_m = eye_extent_mm(orbit_direction(phi, theta_m)) + params_.gap_mm;
+  const double theta = theta_m + bulge * 0.5 * t * std::sin(psi) / rho_m;
+  const Vec3 d = orbit_direction(phi, theta);
+  MarginPoint m;
+  m.point = eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm + 0.5 * t * (1.0 + std::cos(psi))) * d;
+  m.radial = d;
+  m.up = Vec3(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
+  m.normal = (std::cos(psi) * m.radial + bulge * std::sin(psi) * m.up).normalized();
+  return m;
 }
 
 TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
@@ -124,6 +128,10 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
       const int a2 = a + profile, b2 = b + profile;
       m.triangles.push_back({a, a2, b});
       m.triangles.push_back({b, a2, b2});
+      // Profile edges rows-1 .. rows-1+tube run around the rounded margin.
+      const MeshPart part = k >= rows - 1 && k < rows - 1 + tube ? MeshPart::lid_margin : MeshPart::skin;
+      m.parts.push_back(part);
+      m.parts.push_back(part);
     }
   // Caps at the first and last column, in the column's plane: quads between the outer and the
   // inner vertex at each elevation, and a fan over the rounded margin's half circle. Listed
@@ -143,6 +151,7 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
     for (auto tri : cap) {
       if (i != 0) std::swap(tri[1], tri[2]);
       m.triangles.push_back(tri);
+      m.parts.push_back(MeshPart::skin);
     }
   }
   // Orientation: flip everything if the enclosed signed volume is negative.

@@ -91,11 +91,11 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   };
 
   const truth::GroundTruth truth =
-      truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, scene.truth, scene.face_meshes);
+      truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, scene.truth, scene.face);
   io::write_text_atomically(add("truth.json"),
                             io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n");
 
-  const render::RayTracer tracer(scene.eye, scene.leds, scene.face_meshes);
+  const render::RayTracer tracer(scene.eye, scene.leds, scene.face);
   const render::Integrator integrator(scene.camera, scene.eye, scene.leds, tracer, scene.materials,
                                       scene.render);
   const auto t_radiance = Clock::now();
@@ -154,6 +154,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
         {"iris_albedo", scene.materials.iris_albedo},
         {"pupil_albedo", scene.materials.pupil_albedo},
         {"skin_albedo", scene.materials.skin_albedo},
+        {"eyelash_albedo", scene.materials.eyelash_albedo},
         {"iris_texture", scene.materials.iris_texture},
         {"iris_texture_seed", scene.materials.iris_texture_seed}}},
       {"labels", [] {

@@ -27,6 +27,8 @@ const char* label_name(Label label) {
     case Label::cornea_other: return "cornea_other";
     case Label::led: return "led";
     case Label::skin: return "skin";
+    case Label::eyelid_margin: return "eyelid_margin";
+    case Label::eyelash: return "eyelash";
     case Label::glint: return "glint";
   }
   return "unknown";
@@ -42,7 +44,10 @@ ChainResult trace_chain(const RayTracer& tracer, double cornea_index, const Vec3
     case Surface::led: out.label = Label::led; return out;
     case Surface::iris: out.label = Label::iris; return out;   // not reachable from outside
     case Surface::pupil: out.label = Label::pupil; return out;
-    case Surface::skin: out.label = Label::skin; return out;
+    case Surface::skin:
+      out.label = hit->mesh_part == model::MeshPart::lid_margin ? Label::eyelid_margin : Label::skin;
+      return out;
+    case Surface::hair: out.label = Label::eyelash; return out;
     case Surface::cornea: break;
   }
   // At the cornea from outside: the reflection (glint) and the refraction (what is seen).

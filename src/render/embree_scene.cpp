@@ -72,7 +72,7 @@ struct SceneData {
   Vec3 cornea_centre, eyeball_centre, optical_axis;
   double cornea_radius = 0.0, eyeball_radius = 0.0, limbus_z_rel_cornea = 0.0;
   double pupil_radius = 0.0;
-  bool has_meshes = false;  // triangle geometry besides the eye's user geometry
+  bool has_meshes = false;  // triangle or curve geometry besides the eye's user geometry
 };
 
 /// Both roots of |o + t d - c| = r for unit d, ascending; false when the line misses.
@@ -133,6 +133,9 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
       consider(ctx, ti, index);
       return;
     }
+    case Surface::skin:
+    case Surface::hair:
+      return;  // Embree's own geometry, never a user primitive
   }
 }
 
@@ -216,15 +219,16 @@ struct RayTracer::Impl {
   SceneData data;
   unsigned eye_geometry_id = 0;
   std::vector<unsigned> mesh_geometry_ids;  // Embree id of each triangle mesh, in order
-  std::vector<model::TriangleMesh> meshes;  // kept for the vertex normals
+  std::vector<model::TriangleMesh> meshes;  // kept for the vertex normals and parts
+  unsigned hair_geometry_id = RTC_INVALID_GEOMETRY_ID;
   std::vector<RayTracer::Ball> balls;
 };
 
 const std::vector<RayTracer::Ball>& RayTracer::bounding_balls() const { return impl_->balls; }
 
-RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
-                     const std::vector<model::TriangleMesh>& meshes)
+RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face)
     : impl_(std::make_unique<Impl>()) {
+  const std::vector<model::TriangleMesh>& meshes = face.meshes;
   const auto& g = eye.geometry();
   SceneData& d = impl_->data;
   d.cornea_centre = eye.cornea_centre_world();
@@ -254,6 +258,9 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
         p.lower = p.centre - Vec3::Constant(p.radius);
         p.upper = p.centre + Vec3::Constant(p.radius);
         break;
+      case Surface::skin:
+      case Surface::hair:
+        break;  // not user primitives
     }
   }
 
@@ -289,6 +296,15 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
     for (const auto& p : mesh.positions) radius = std::max(radius, (p - centroid).norm());
     impl_->balls.push_back({centroid, radius + 1e-3});
   }
+  for (const auto& hair : face.hairs) {
+    if (hair.points.empty()) continue;
+    Vec3 centroid = Vec3::Zero();
+    for (const auto& p : hair.points) centroid += p / static_cast<double>(hair.points.size());
+    double radius = 0.0;
+    for (std::size_t i = 0; i < hair.points.size(); ++i)
+      radius = std::max(radius, (hair.points[i] - centroid).norm() + hair.radii_mm[i]);
+    impl_->balls.push_back({centroid, radius + 1e-3});
+  }
   // The face's meshes as Embree triangle geometry.
   impl_->meshes = meshes;
   d.has_meshes = !meshes.empty();
@@ -305,6 +321,45 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
     rtcCommitGeometry(tri);
     impl_->mesh_geometry_ids.push_back(rtcAttachGeometry(impl_->scene, tri));
     rtcReleaseGeometry(tri);
+  }
+  // The hairs as one geometry of round linear curves: control points (x, y, z, r), one index
+  // per segment (its first point), and flags telling each segment its neighbours, so that
+  // Embree joins a hair's segments and caps only its ends.
+  d.has_meshes = d.has_meshes || !face.hairs.empty();
+  std::size_t hair_points = 0, hair_segments = 0;
+  for (const auto& hair : face.hairs)
+    if (hair.points.size() >= 2) {
+      hair_points += hair.points.size();
+      hair_segments += hair.points.size() - 1;
+    }
+  if (hair_segments > 0) {
+    RTCGeometry curves = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+        curves, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), hair_points));
+    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        curves, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), hair_segments));
+    auto* flags = static_cast<unsigned char*>(rtcSetNewGeometryBuffer(
+        curves, RTC_BUFFER_TYPE_FLAGS, 0, RTC_FORMAT_UCHAR, sizeof(unsigned char), hair_segments));
+    std::size_t v = 0, seg = 0;
+    for (const auto& hair : face.hairs) {
+      if (hair.points.size() < 2) continue;
+      for (std::size_t i = 0; i < hair.points.size(); ++i) {
+        for (int a = 0; a < 3; ++a) vertices[4 * (v + i) + a] = static_cast<float>(hair.points[i][a]);
+        vertices[4 * (v + i) + 3] = static_cast<float>(hair.radii_mm[i]);
+        if (i + 1 < hair.points.size()) {
+          indices[seg] = static_cast<unsigned>(v + i);
+          unsigned char f = 0;
+          if (i > 0) f |= RTC_CURVE_FLAG_NEIGHBOR_LEFT;
+          if (i + 2 < hair.points.size()) f |= RTC_CURVE_FLAG_NEIGHBOR_RIGHT;
+          flags[seg] = f;
+          ++seg;
+        }
+      }
+      v += hair.points.size();
+    }
+    rtcCommitGeometry(curves);
+    impl_->hair_geometry_id = rtcAttachGeometry(impl_->scene, curves);
+    rtcReleaseGeometry(curves);
   }
   rtcCommitScene(impl_->scene);
   if (!impl_->error.empty()) throw std::runtime_error(impl_->error);
@@ -366,6 +421,17 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
   rtcIntersect1(impl_->scene, &ctx.base, &rayhit);
   // Embree keeps the nearest hit it accepted: a triangle, or the eye's user geometry (whose
   // callbacks shorten the ray to their double-precision hit).
+  if (rayhit.hit.geomID != RTC_INVALID_GEOMETRY_ID && rayhit.hit.geomID == impl_->hair_geometry_id) {
+    SurfaceHit h;
+    h.surface = Surface::hair;
+    h.t = rayhit.ray.tfar;
+    h.point = origin + h.t * dir;
+    // Embree's Ng for round curves: the surface's (unnormalised) normal.
+    const Vec3 n(rayhit.hit.Ng_x, rayhit.hit.Ng_y, rayhit.hit.Ng_z);
+    h.normal = n.squaredNorm() > 0.0 ? Vec3(n.normalized()) : Vec3(-dir);
+    h.geometric_normal = h.normal;
+    return h;
+  }
   if (rayhit.hit.geomID != RTC_INVALID_GEOMETRY_ID && rayhit.hit.geomID != impl_->eye_geometry_id) {
     const auto it = std::find(impl_->mesh_geometry_ids.begin(), impl_->mesh_geometry_ids.end(), rayhit.hit.geomID);
     const int mesh_index = static_cast<int>(it - impl_->mesh_geometry_ids.begin());
@@ -375,6 +441,7 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
     SurfaceHit h;
     h.surface = Surface::skin;
     h.mesh_index = mesh_index;
+    h.mesh_part = mesh.part(rayhit.hit.primID);
     h.t = rayhit.ray.tfar;
     h.point = origin + h.t * dir;
     Vec3 n = (1.0 - u - v) * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] + v * mesh.normals[tri[2]];

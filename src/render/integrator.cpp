@@ -193,7 +193,8 @@ Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
       settings_(settings),
       iris_texture_(materials),
       sclera_(materials.sclera_albedo, materials.tear_film_index),
-      skin_(materials.skin_albedo, 1.0) {
+      skin_(materials.skin_albedo, 1.0),
+      hair_(materials.eyelash_albedo, 1.0) {
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
 }
 
@@ -231,6 +232,8 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
         return radiance + shade_sclera(*hit, d, beta, st, rng, sclera_);
       case Surface::skin:
         return radiance + shade_sclera(*hit, d, beta, st, rng, skin_);
+      case Surface::hair:
+        return radiance + shade_sclera(*hit, d, beta, st, rng, hair_);
       case Surface::iris:
       case Surface::pupil:
         if (d_dot_n > 0.0) return radiance;  // the back of the iris plane
@@ -308,11 +311,12 @@ static bool roulette_bounce(double& beta, double scale, core::Pcg32& rng) {
 
 double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double beta, PathState st,
                                 core::Pcg32& rng, const CoatedDiffuse& material) const {
-  // Skin (single-precision triangles) spawns its rays a little off the surface, on the side
-  // the ray came from; the eye's analytic surfaces are exact and need no offset.
+  // Skin and hair (single-precision triangles and curves) spawn their rays a little off the
+  // surface, on the side the ray came from; the eye's analytic surfaces are exact and need no
+  // offset.
   SurfaceHit offset_hit;
   const SurfaceHit* hit_ptr = &hit_in;
-  if (hit_in.surface == Surface::skin) {
+  if (hit_in.surface == Surface::skin || hit_in.surface == Surface::hair) {
     // The side the ray came from is the geometric normal's (the shading normal, averaged over
     // sharp rims, can disagree); offset along it, and bend the shading normal to that side.
     offset_hit = hit_in;

@@ -38,18 +38,21 @@ Scene build_scene(const SceneDescription& d) {
   }
   if (!(white > 0.0)) white = 1.0;
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
-              d.white_radiance.value_or(white), d.eyelids, {}};
+              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, {}};
   if (d.eyelids) {
     const model::Eyelids lids(*d.eyelids, scene.eye);
-    scene.face_meshes.push_back(lids.mesh(model::Lid::upper));
-    scene.face_meshes.push_back(lids.mesh(model::Lid::lower));
+    scene.face.meshes.push_back(lids.mesh(model::Lid::upper));
+    scene.face.meshes.push_back(lids.mesh(model::Lid::lower));
+    if (d.eyelashes)
+      for (auto& lash : model::make_eyelashes(*d.eyelashes, lids, d.render.seed))
+        scene.face.hairs.push_back(std::move(lash.hair));
     // Nothing may sit inside a lid: the camera, an LED's centre or the ends of its three
     // diameters.
     std::vector<std::string> problems;
     const char* names[] = {"upper", "lower"};
     const double extent = core::deg_to_rad(d.eyelids->extent_deg);
     for (int l = 0; l < 2; ++l) {
-      const auto& mesh = scene.face_meshes[l];
+      const auto& mesh = scene.face.meshes[l];
       if (model::point_inside_mesh(mesh, scene.camera.position_world()))
         problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) +
                            ": inside the " + names[l] + " eyelid");
@@ -77,6 +80,21 @@ Scene build_scene(const SceneDescription& d) {
         }
       }
     }
+    // Nor inside or touching a lash.
+    for (const auto& hair : scene.face.hairs) {
+      if (model::hair_signed_distance(hair, scene.camera.position_world()) <= 0.0) {
+        problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) +
+                           ": inside an eyelash (see eyelids.eyelashes)");
+        break;
+      }
+    }
+    for (std::size_t i = 0; i < scene.leds.size(); ++i)
+      for (const auto& hair : scene.face.hairs)
+        if (model::hair_signed_distance(hair, scene.leds[i].position_world()) <= scene.leds[i].parameters().radius_mm) {
+          problems.push_back("leds[" + std::to_string(i) + "].position_mm = " + show_vec3(scene.leds[i].position_world()) +
+                             ": the LED's sphere touches an eyelash (see eyelids.eyelashes)");
+          break;
+        }
     if (!problems.empty()) throw core::ValidationError(problems);
   }
   return scene;

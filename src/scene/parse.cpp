@@ -322,8 +322,33 @@ void check_outside_eye(const std::string& field, const Vec3& p, const model::Eye
   }
 }
 
-model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters& eye) {
+void parse_eyelash_row(ObjectReader r, model::EyelashRow& row, double max_length_mm) {
+  row.count = r.integer("count", row.count, 0, 400);
+  row.length_mm = r.number("length_mm", row.length_mm, {0.5, max_length_mm});
+  row.curl_deg = r.number("curl_deg", row.curl_deg, {-90.0, 180.0});
+  row.root_angle_deg = r.number("root_angle_deg", row.root_angle_deg, {-60.0, 80.0});
+  row.root_radius_mm = r.number("root_radius_mm", row.root_radius_mm, {0.005, 0.2});
+  r.finish();
+}
+
+model::EyelashParameters parse_eyelashes(ObjectReader r) {
+  model::EyelashParameters p;
+  parse_eyelash_row(r.object("upper"), p.upper, 20.0);
+  parse_eyelash_row(r.object("lower"), p.lower, 20.0);
+  p.length_spread = r.number("length_spread", p.length_spread, {0.0, 0.5});
+  p.tip_fraction = r.number("tip_fraction", p.tip_fraction, {0.05, 1.0});
+  p.thickness_spread = r.number("thickness_spread", p.thickness_spread, {0.0, 0.5});
+  p.curl_spread = r.number("curl_spread", p.curl_spread, {0.0, 1.0});
+  p.angle_spread_deg = r.number("angle_spread_deg", p.angle_spread_deg, {0.0, 30.0});
+  p.fan_deg = r.number("fan_deg", p.fan_deg, {0.0, 60.0});
+  p.segments = r.integer("segments", p.segments, 1, 32);
+  r.finish();
+  return p;
+}
+
+model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters& eye, SceneDescription& scene) {
   model::EyelidParameters p;
+  scene.eyelashes = parse_eyelashes(r.object("eyelashes"));
   p.gap_mm = r.number("gap_mm", p.gap_mm, {0.0, 3.0, true});
   const double shell = eye.geometry.eyeball_radius_mm + p.gap_mm;
   p.fissure_width_mm = r.number("fissure_width_mm", p.fissure_width_mm, {0.0, 2.0 * shell, true, true});
@@ -367,6 +392,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   mp.iris_albedo = m.number("iris_albedo", mp.iris_albedo, {0.0, 1.0});
   mp.pupil_albedo = m.number("pupil_albedo", mp.pupil_albedo, {0.0, 1.0});
   mp.skin_albedo = m.number("skin_albedo", mp.skin_albedo, {0.0, 1.0});
+  mp.eyelash_albedo = m.number("eyelash_albedo", mp.eyelash_albedo, {0.0, 1.0});
   mp.iris_texture = m.choice("iris_texture", mp.iris_texture, {"light", "dark", "image"});
   mp.iris_texture_seed = static_cast<std::uint64_t>(m.integer("iris_texture_seed", 1, 0, 2147483647));
   const auto image = m.optional_string("iris_image");
@@ -430,7 +456,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   }
   truth.finish();
   parse_render(root.object("render"), base_directory, scene);
-  if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye);
+  if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye, scene);
   root.finish();
 
   if (problems.empty()) {

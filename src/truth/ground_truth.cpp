@@ -212,9 +212,16 @@ bool segment_hits_meshes(const Vec3& a, const Vec3& b, const std::vector<model::
   return false;
 }
 
+bool segment_hits_face(const Vec3& a, const Vec3& b, const model::Face& face) {
+  if (segment_hits_meshes(a, b, face.meshes)) return true;
+  for (const auto& hair : face.hairs)
+    if (model::segment_hits_hair(a, b, hair)) return true;
+  return false;
+}
+
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const std::vector<model::TriangleMesh>& face) {
+                                 const model::Face& face) {
   const auto& g = eye.geometry();
   GroundTruth t;
   t.pupil = refracted_circle(camera, eye, g.pupil_radius_mm, options.pupil_contour_points);
@@ -251,7 +258,7 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
     const Vec3 camera_position = camera.position_world();
     auto occlude = [&](ContourPoint& p) {
       if (!p.path_found && p.through_cornea) return;
-      p.unoccluded_by_face = !segment_hits_meshes(p.surface_world, camera_position, face);
+      p.unoccluded_by_face = !segment_hits_face(p.surface_world, camera_position, face);
       p.valid = p.valid && p.unoccluded_by_face;
     };
     for (Contour* c : {&t.pupil, &t.iris, &t.limbus}) {
@@ -267,8 +274,8 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
     for (std::size_t i = 0; i < t.glints.size(); ++i) {
       auto& gl = t.glints[i];
       if (!gl.path_found) continue;
-      gl.unoccluded_by_face = !segment_hits_meshes(gl.surface_world, camera_position, face) &&
-                              !segment_hits_meshes(gl.surface_world, leds[i].position_world(), face);
+      gl.unoccluded_by_face = !segment_hits_face(gl.surface_world, camera_position, face) &&
+                              !segment_hits_face(gl.surface_world, leds[i].position_world(), face);
       gl.visible = gl.visible && gl.unoccluded_by_face;
     }
   }

@@ -17,6 +17,7 @@
 
 #include "eyeray/core/math.hpp"
 #include "eyeray/model/eye.hpp"
+#include "eyeray/model/face_geometry.hpp"
 
 namespace eyeray::model {
 
@@ -33,12 +34,6 @@ struct EyelidParameters {
   double gap_mm = 0.3;               ///< between the eye's surface and the lid's inner surface
   double thickness_mm = 1.8;         ///< lid thickness at the margin (rounded edge)
   double extent_deg = 75.0;          ///< lids reach this far from the forward direction
-};
-
-struct TriangleMesh {
-  std::vector<core::Vec3> positions;  ///< world, mm
-  std::vector<core::Vec3> normals;    ///< unit, per vertex, pointing out of the lid's body
-  std::vector<std::array<int, 3>> triangles;
 };
 
 enum class Lid { upper, lower };
@@ -59,7 +54,16 @@ class Eyelids {
   double eye_extent_mm(const core::Vec3& direction) const;
   /// The margin's point (on the lid's inner surface) at azimuth phi, world frame.
   core::Vec3 margin_point_world(Lid lid, double phi) const;
-  /// A closed mesh of the lid: inner surface, outer surface, rounded margin and the far rim.
+  /// A point of the rounded margin at azimuth phi, psi from 0 (where it meets the outer skin)
+  /// to pi (the inner surface), exactly as the mesh lays it; with the unit radial direction,
+  /// the unit direction of rising elevation, and the margin's outward normal there (of the
+  /// half circle in the column plane).
+  struct MarginPoint {
+    core::Vec3 point, radial, up, normal;
+  };
+  MarginPoint margin_tube(Lid lid, double phi, double psi) const;
+  /// A closed mesh of the lid: inner surface, outer surface, rounded margin (its triangles
+  /// marked MeshPart::lid_margin) and the far rim.
   TriangleMesh mesh(Lid lid, int columns = 96, int rows = 32) const;
 
  private:
@@ -71,10 +75,6 @@ class Eyelids {
   double phi_nasal_, phi_temporal_, half_tilt_rad_;
   double upper_open_rad_, lower_open_rad_, closure_rad_;
 };
-
-/// Whether p lies inside a closed, consistently oriented mesh (parity of the crossings of a
-/// ray from p in a fixed generic direction, Moller-Trumbore).
-bool point_inside_mesh(const TriangleMesh& mesh, const core::Vec3& p);
 
 /// Direction of azimuth phi and elevation theta (orbit frame).
 inline core::Vec3 orbit_direction(double phi, double theta) {

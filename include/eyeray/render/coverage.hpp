@@ -20,13 +20,15 @@ enum class Label : std::uint8_t {
   pupil = 3,
   cornea_other = 4,  ///< seen through the cornea, but neither iris nor pupil
   led = 5,           ///< an LED seen directly
-  skin = 6,          ///< the face: eyelids
+  skin = 6,          ///< the face's skin (eyelids)
+  eyelid_margin = 7, ///< the rounded margin of an eyelid
+  eyelash = 8,       ///< a hair of the face (eyelash)
   /// Only in the label image: the pixel's corneal reflection meets an LED over at least half
   /// of its area (a glint lies on top of what the refraction shows).
-  glint = 7,
+  glint = 9,
 };
-/// The labels with a coverage plane (background .. skin); glint coverage is separate.
-inline constexpr int label_count = 7;
+/// The labels with a coverage plane (background .. eyelash); glint coverage is separate.
+inline constexpr int label_count = 9;
 const char* label_name(Label label);
 
 struct ChainResult {

@@ -140,6 +140,7 @@ class Integrator {
   IrisTexture iris_texture_;
   CoatedDiffuse sclera_;
   CoatedDiffuse skin_;
+  CoatedDiffuse hair_;
 };
 
 /// Per-pixel first-hit geometry along the pinhole ray through the pixel centre: depth (the

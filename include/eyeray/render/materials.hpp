@@ -45,6 +45,7 @@ struct MaterialParameters {
   double iris_albedo = 0.35;
   double pupil_albedo = 0.01;
   double skin_albedo = 0.55;  ///< the eyelids' skin, Lambertian (appearance parameter)
+  double eyelash_albedo = 0.12;  ///< the lashes' hair, Lambertian (appearance parameter)
   /// The iris texture: "light", "dark" (procedural, with texture_seed) or "image".
   std::string iris_texture = "light";
   std::uint64_t iris_texture_seed = 1;

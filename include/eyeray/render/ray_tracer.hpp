@@ -1,6 +1,7 @@
-// Ray queries against the eye (and, later, the face) for the renderer. All intersection goes
-// through Embree 3; the eye's analytic surfaces are Embree user geometries intersected in
-// double precision, so normals and hit points at the cornea are exact.
+// Ray queries against the eye and the face for the renderer. All intersection goes through
+// Embree 3; the eye's analytic surfaces are Embree user geometries intersected in double
+// precision, so normals and hit points at the cornea are exact; the face's meshes and hairs
+// are Embree's own triangles and round linear curves.
 #pragma once
 
 #include <memory>
@@ -8,7 +9,7 @@
 #include <vector>
 
 #include "eyeray/model/eye.hpp"
-#include "eyeray/model/eyelids.hpp"
+#include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
 
 namespace eyeray::render {
@@ -22,6 +23,7 @@ enum class Surface {
   pupil,   ///< the pupil disc in the iris plane (the opening to the dark interior)
   led,     ///< an LED's emitting sphere
   skin,    ///< a triangle mesh of the face (eyelids), with interpolated smooth normals
+  hair,    ///< a hair of the face (an eyelash)
 };
 
 struct SurfaceHit {
@@ -32,19 +34,22 @@ struct SurfaceHit {
   int led_index = -1;            ///< for Surface::led
   double iris_radius_mm = 0.0;   ///< distance from the pupil centre, for iris and pupil hits
   int mesh_index = -1;           ///< for Surface::skin: which mesh
+  model::MeshPart mesh_part = model::MeshPart::skin;  ///< for Surface::skin: the triangle's part
   /// For Surface::skin: the triangle's unit geometric normal (out of the lid's body), which
   /// decides the side; `normal` is then the interpolated shading normal, on the same side.
+  /// For Surface::hair: the surface's normal, both fields alike.
   Vec3 geometric_normal = Vec3::Zero();
 };
 
-/// The eye and the LEDs as an Embree scene. Thread-safe for queries after construction.
+/// The eye, the LEDs and the face as an Embree scene. Thread-safe for queries after
+/// construction.
 class RayTracer {
  public:
-  /// `meshes`: the face's triangle meshes (eyelids), intersected by Embree's own triangle
-  /// code in single precision (skin needs no more), with the meshes' vertex normals
-  /// interpolated for shading; the geometric normal decides the side.
-  RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
-            const std::vector<model::TriangleMesh>& meshes = {});
+  /// `face`: triangle meshes (eyelids), intersected by Embree's own triangle code in single
+  /// precision (skin needs no more), with the meshes' vertex normals interpolated for
+  /// shading (the geometric normal decides the side); hairs (eyelashes) as Embree round
+  /// linear curves, single precision too.
+  RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face = {});
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;

@@ -8,7 +8,9 @@
 
 #include "eyeray/model/camera.hpp"
 #include "eyeray/model/eye.hpp"
+#include "eyeray/model/eyelashes.hpp"
 #include "eyeray/model/eyelids.hpp"
+#include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/materials.hpp"
@@ -32,6 +34,8 @@ struct SceneDescription {
   std::optional<double> white_radiance;
   /// The eyelids (docs/eyelids.md); absent: a bare eye.
   std::optional<model::EyelidParameters> eyelids;
+  /// Their lashes (eyelids.eyelashes), present with the eyelids.
+  std::optional<model::EyelashParameters> eyelashes;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every
@@ -52,7 +56,9 @@ struct Scene {
   render::MaterialParameters materials;
   double white_radiance = 1.0;  ///< resolved
   std::optional<model::EyelidParameters> eyelids;
-  std::vector<model::TriangleMesh> face_meshes;  ///< upper and lower lid, when there are lids
+  std::optional<model::EyelashParameters> eyelashes;
+  /// The face: the upper and lower lid's meshes and their lashes, when there are lids.
+  model::Face face;
 };
 
 /// Builds the model objects (solving the gaze target). A target the eye cannot fixate is a

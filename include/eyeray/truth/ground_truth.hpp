@@ -11,6 +11,7 @@
 #include "eyeray/model/camera.hpp"
 #include "eyeray/model/eye.hpp"
 #include "eyeray/model/eyelids.hpp"
+#include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
 #include "eyeray/truth/ellipse.hpp"
 
@@ -36,7 +37,7 @@ struct ContourPoint {
   bool front_facing = false;           ///< the cornea faces the camera at the crossing
   bool inside_limbus = false;          ///< the crossing is on the cornea, not the sclera
   bool unoccluded = false;             ///< the ray to the camera does not pass through the eye
-  bool unoccluded_by_face = true;      ///< ... nor through the face's meshes (eyelids)
+  bool unoccluded_by_face = true;      ///< ... nor through the face (eyelids, eyelashes)
   bool in_front_of_camera = false;
   bool in_image = false;
   bool valid = false;                  ///< all of the above except in_image
@@ -75,7 +76,7 @@ struct Glint {
   bool front_facing = false;             ///< the cornea faces both camera and LED there
   bool inside_limbus = false;            ///< on the cornea (a corneal glint), not the sclera
   bool unoccluded = false;               ///< neither ray passes through the eye
-  bool unoccluded_by_face = true;        ///< nor through the face's meshes (centre rays)
+  bool unoccluded_by_face = true;        ///< nor through the face (centre rays)
   bool in_front_of_camera = false;
   bool in_image = false;
   bool within_viewing_cone = false;      ///< within half the LED's viewing angle
@@ -114,17 +115,20 @@ ContourPoint image_on_surface(const model::Camera& camera, const model::Eye& eye
 Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const model::Led& led,
                     int led_index);
 
-/// `face`: the face's triangle meshes (eyelids). A contour point whose ray from the cornea (or
-/// the eye's surface) to the camera crosses one is not valid, and the ellipses are fitted to
-/// the visible points; a glint whose reflected centre ray (camera side or LED side) crosses
-/// one is not visible. Tested by exact segment-triangle intersection (Moller & Trumbore
-/// 1997), independent of the renderer's Embree queries.
+/// `face`: the face's triangle meshes (eyelids) and hairs (eyelashes). A contour point whose
+/// ray from the cornea (or the eye's surface) to the camera meets the face is not valid, and
+/// the ellipses are fitted to the visible points; a glint whose reflected centre ray (camera
+/// side or LED side) meets it is not visible. Tested by exact segment-triangle intersection
+/// (Moller & Trumbore 1997) and the convex segment-hair test of model/face_geometry,
+/// independent of the renderer's Embree queries.
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const std::vector<model::TriangleMesh>& face = {});
+                                 const model::Face& face = {});
 
 /// Whether the segment from a to b crosses any triangle of the meshes (its end points
 /// excluded by 1e-9 of its length).
 bool segment_hits_meshes(const Vec3& a, const Vec3& b, const std::vector<model::TriangleMesh>& meshes);
+/// ... or any of the face's meshes or hairs.
+bool segment_hits_face(const Vec3& a, const Vec3& b, const model::Face& face);
 
 }  // namespace eyeray::truth

@@ -1,0 +1,130 @@
+// Exact geometric tests on the face's meshes and hairs (see face_geometry.hpp).
+#include "eyeray/model/face_geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace eyeray::model {
+
+using core::Vec3;
+
+bool point_inside_mesh(const TriangleMesh& mesh, const Vec3& p) {
+  const Vec3 dir = Vec3(0.3176, 0.8794, 0.3546).normalized();  // generic: hits no edge exactly
+  int crossings = 0;
+  for (const auto& tri : mesh.triangles) {
+    const auto t = core::line_triangle_hit(p, dir, mesh.positions[tri[0]], mesh.positions[tri[1]],
+                                           mesh.positions[tri[2]]);
+    if (t && *t > 0.0) ++crossings;
+  }
+  return crossings % 2 == 1;
+}
+
+namespace {
+
+/// Distance from p to the segment [a, b].
+double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double s = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + s * ab - p).norm();
+}
+
+/// Distance between the segments [p0, p1] and [q0, q1] (closest points by the clamped
+/// normal equations; Ericson, "Real-Time Collision Detection", 2005, sec. 5.1.9).
+double segment_segment_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1) {
+  const Vec3 d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0.0, t = 0.0;
+  if (a <= 1e-300 && e <= 1e-300) return r.norm();
+  if (a <= 1e-300) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 1e-300) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > 1e-300 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return (p0 + s * d1 - (q0 + t * d2)).norm();
+}
+
+/// Minimum over u in [0, 1] of a convex function, by golden-section search (to ~1e-13 of
+/// the interval) and the two ends.
+template <class F>
+double convex_minimum(F f) {
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double lo = 0.0, hi = 1.0;
+  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  double f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < 64; ++i) {
+    if (f1 < f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - g * (hi - lo);
+      f1 = f(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + g * (hi - lo);
+      f2 = f(x2);
+    }
+  }
+  return std::min({f1, f2, f(0.0), f(1.0)});
+}
+
+}  // namespace
+
+double hair_signed_distance(const Hair& hair, const Vec3& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
+    const Vec3 &c0 = hair.points[i], &c1 = hair.points[i + 1];
+    const double r0 = hair.radii_mm[i], r1 = hair.radii_mm[i + 1];
+    best = std::min(best, convex_minimum([&](double u) {
+                      return (c0 + u * (c1 - c0) - p).norm() - (r0 + u * (r1 - r0));
+                    }));
+  }
+  return best;
+}
+
+bool segment_hits_hair(const Vec3& a, const Vec3& b, const Hair& hair) {
+  for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
+    const Vec3 &c0 = hair.points[i], &c1 = hair.points[i + 1];
+    const double r0 = hair.radii_mm[i], r1 = hair.radii_mm[i + 1];
+    // Cheap rejection: the axes' distance exceeds the larger radius.
+    if (segment_segment_distance(a, b, c0, c1) >= std::max(r0, r1)) continue;
+    const double g = convex_minimum([&](double u) {
+      return point_segment_distance(c0 + u * (c1 - c0), a, b) - (r0 + u * (r1 - r0));
+    });
+    if (g < 0.0) return true;
+  }
+  return false;
+}
+
+double segment_hair_gap(const Vec3& a, const Vec3& b, const Hair& hair) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
+    const Vec3 &c0 = hair.points[i], &c1 = hair.points[i + 1];
+    const double r0 = hair.radii_mm[i], r1 = hair.radii_mm[i + 1];
+    // A lower bound of this segment's gap; skip it when it cannot improve on the best.
+    if (segment_segment_distance(a, b, c0, c1) - std::max(r0, r1) >= best) continue;
+    best = std::min(best, convex_minimum([&](double u) {
+                      return point_segment_distance(c0 + u * (c1 - c0), a, b) - (r0 + u * (r1 - r0));
+                    }));
+  }
+  return best;
+}
+
+}  // namespace eyeray::model
