@@ -10,6 +10,8 @@
 #include <iostream>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/core/rng.hpp"
+#include "eyeray/model/face_geometry.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/ray_tracer.hpp"
 #include "eyeray/scene/scene.hpp"
@@ -183,3 +185,162 @@ TEST(Face, CameraAndLedsInsideALidAreRefused) {
 }
 
 }  // namespace
+
+namespace {
+
+/// Sum of the face's coverage planes (skin and lid margin; lashes when asked).
+std::vector<float> lid_coverage(const render::CoverageImage& cov, bool with_lashes) {
+  std::vector<float> out(cov.coverage[0].size(), 0.0f);
+  std::vector<render::Label> labels{render::Label::skin, render::Label::eyelid_margin};
+  if (with_lashes) labels.push_back(render::Label::eyelash);
+  for (const auto l : labels)
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] += cov.coverage[static_cast<int>(l)][i];
+  return out;
+}
+
+// The margins' polylines against the rendered label boundary between lid and eye. Along a
+// pixel column (a row, where the margin runs steeper than 45 degrees) a window of 9 pixels
+// across the margin holds a lid length equal to the sum of its lid coverage, which puts the
+// rendered edge at the column's centre to within the coverage grid's 1/16 px; the truth's
+// polyline, interpolated to that centre, must lie within 0.5 px of it (the issue's bound).
+// The polyline's points are dense (512 per lid, 1-2 px apart), so that its chords between
+// them stay within 0.01 px of the curve.
+void check_margins_on_label_boundaries(scene::Scene s, int& checked, double& worst) {
+  s.truth.eyelid_margin_points = 512;
+  const auto t = scene::scene_ground_truth(s);
+  ASSERT_TRUE(t.eyelids.has_value());
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
+  const int w = s.camera.intrinsics().width_px, h = s.camera.intrinsics().height_px;
+  for (const auto* margin : {&t.eyelids->upper_margin, &t.eyelids->lower_margin}) {
+    for (std::size_t k = 0; k + 1 < margin->size(); ++k) {
+      const auto &p = (*margin)[k], &q = (*margin)[k + 1];
+      if (!p.valid || !q.valid) continue;
+      const Vec2 d = q.p_img - p.p_img;
+      const bool by_column = std::abs(d.y()) <= std::abs(d.x());
+      // The pixel centre between p and q on the scan axis, and the polyline there.
+      const double along_p = by_column ? p.p_img.x() : p.p_img.y();
+      const double along_q = by_column ? q.p_img.x() : q.p_img.y();
+      const int c = static_cast<int>(std::lround(0.5 * (along_p + along_q)));
+      if ((c - along_p) * (c - along_q) > 0.0) continue;  // no centre between them
+      const double f = (c - along_p) / (along_q - along_p);
+      const Vec2 m = p.p_img + f * d;
+      const double across = by_column ? m.y() : m.x();
+      const int first = static_cast<int>(std::lround(across)) - 4;
+      if (c < 0 || c >= (by_column ? w : h) || first < 0 || first + 8 >= (by_column ? h : w)) continue;
+      // The window's coverage (16 x 16 rays per pixel).
+      const render::PixelRegion window = by_column ? render::PixelRegion{c, first, 1, 9} : render::PixelRegion{first, c, 9, 1};
+      const auto lid = lid_coverage(
+          render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, window, 16), false);
+      double sum = 0.0;
+      for (int i = 0; i < 9; ++i) sum += lid[i];
+      const double head = lid[0], tail = lid[8];
+      // Only clean edges: all lid at one end of the window, none at the other (the other lid
+      // near the canthi, or the background, spoil it).
+      double edge;
+      if (head > 0.999 && tail < 0.001) {
+        edge = first - 0.5 + sum;
+      } else if (head < 0.001 && tail > 0.999) {
+        edge = first + 8.5 - sum;
+      } else {
+        continue;
+      }
+      worst = std::max(worst, std::abs(edge - across));
+      EXPECT_LT(std::abs(edge - across), 0.5) << "margin point s = " << p.s << " at " << m.transpose();
+      ++checked;
+    }
+  }
+}
+
+}  // namespace
+
+TEST(Face, EyelidMarginsLieOnTheLabelBoundaries) {
+  const std::string no_lashes = R"("eyelashes": {"upper": {"count": 0}, "lower": {"count": 0}})";
+  int checked = 0;
+  double worst = 0.0;
+  // The near-eye camera below the eye, and a frontal one, at two openings.
+  check_margins_on_label_boundaries(make(near_eye(R"({"closedness": 0.3, )" + no_lashes + "}")), checked, worst);
+  const std::string frontal = R"({"camera": {"position_mm": [0, 5, 60], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 6, "pixel_pitch_um": 3},
+    "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [-60, -30, 1000]}},
+    "leds": [{"position_mm": [-12, -20, 50], "radius_mm": 0.5}],
+    "eyelids": {"closedness": 0.1, )" + no_lashes + "}}";
+  check_margins_on_label_boundaries(make(frontal), checked, worst);
+  std::cout << checked << " margin points checked, worst " << worst << " px\n";
+  EXPECT_GT(checked, 800);
+}
+
+// The visible pupil area against the rendered coverage: the pupil coverage summed over the
+// image equals the truth's visible area with lids and lashes, and its whole refracted area
+// without a face.
+TEST(Face, VisiblePupilAreaAgreesWithTheCoverage) {
+  const auto with_face = make(near_eye(R"({"closedness": 0.45})"));
+  auto bare_description = scene::parse_scene(scene::Json::parse(near_eye(R"({"closedness": 0.45})")));
+  bare_description.eyelids.reset();
+  bare_description.eyelashes.reset();
+  const auto bare = scene::build_scene(bare_description);
+  const auto t = scene::scene_ground_truth(with_face);
+  const auto t_bare = scene::scene_ground_truth(bare);
+  // Over the bare pupil's bounding box, 4 px wider.
+  double x_min = 1e30, y_min = 1e30, x_max = -1e30, y_max = -1e30;
+  for (const auto& p : t_bare.pupil.points) {
+    ASSERT_TRUE(p.valid);
+    x_min = std::min(x_min, p.p_img->x());
+    y_min = std::min(y_min, p.p_img->y());
+    x_max = std::max(x_max, p.p_img->x());
+    y_max = std::max(y_max, p.p_img->y());
+  }
+  const render::PixelRegion region{static_cast<int>(x_min) - 4, static_cast<int>(y_min) - 4,
+                                   static_cast<int>(x_max - x_min) + 9, static_cast<int>(y_max - y_min) + 9};
+  auto pupil_sum = [&](const scene::Scene& s) {
+    const render::RayTracer tracer(s.eye, s.leds, s.face);
+    const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 8);
+    double sum = 0.0;
+    for (const float c : cov.coverage[static_cast<int>(render::Label::pupil)]) sum += c;
+    return sum;
+  };
+  const double rendered = pupil_sum(with_face), rendered_bare = pupil_sum(bare);
+  std::cout << "pupil area: truth " << t.pupil_area.visible_area_px2 << " of " << t.pupil_area.area_px2
+            << " px^2 (fraction " << t.pupil_area.visible_fraction << "), rendered " << rendered << " of "
+            << rendered_bare << "\n";
+  EXPECT_NEAR(t_bare.pupil_area.visible_fraction, 1.0, 1e-12);
+  EXPECT_NEAR(t_bare.pupil_area.area_px2, t.pupil_area.area_px2, 1e-9 * t.pupil_area.area_px2);
+  EXPECT_NEAR(rendered_bare, t_bare.pupil_area.area_px2, 0.005 * rendered_bare);
+  EXPECT_NEAR(rendered, t.pupil_area.visible_area_px2, 0.01 * rendered_bare);
+  EXPECT_GT(t.pupil_area.visible_fraction, 0.2);
+  EXPECT_LT(t.pupil_area.visible_fraction, 0.9);
+}
+
+TEST(Face, VisiblePupilFractionFallsMonotonicallyThroughABlink) {
+  double previous = 2.0;
+  for (int k = 0; k <= 10; ++k) {
+    const auto s = make(near_eye(R"({"closedness": )" + std::to_string(k / 10.0) + "}"));
+    const double fraction = scene::scene_ground_truth(s).pupil_area.visible_fraction;
+    EXPECT_LE(fraction, previous) << "closedness " << k / 10.0;
+    previous = fraction;
+  }
+  EXPECT_EQ(previous, 0.0);
+}
+
+// The truth's mesh index against brute force over every triangle: the same first hit along
+// random rays through the lids.
+TEST(Face, MeshIndexAgreesWithBruteForce) {
+  const auto s = make(near_eye(R"({"closedness": 0.5})"));
+  const eyeray::model::MeshIndex index(s.face.meshes);
+  eyeray::core::Pcg32 rng(11, 12, 13, 14);
+  int hits = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Vec3 o(40 * rng.next_double() - 20, 40 * rng.next_double() - 20, 30 + 10 * rng.next_double());
+    const Vec3 target(30 * rng.next_double() - 15, 30 * rng.next_double() - 15, 15 * rng.next_double());
+    const Vec3 d = (target - o).normalized();
+    double brute = 1e30;
+    for (const auto& mesh : s.face.meshes)
+      for (const auto& tri : mesh.triangles) {
+        const auto t = eyeray::core::line_triangle_hit(o, d, mesh.positions[tri[0]], mesh.positions[tri[1]],
+                                                       mesh.positions[tri[2]]);
+        if (t && *t > 0.0) brute = std::min(brute, *t);
+      }
+    EXPECT_EQ(index.first_hit(o, d, 0.0, 1e30), brute) << trial;
+    hits += brute < 1e30;
+  }
+  EXPECT_GT(hits, 100);
+}

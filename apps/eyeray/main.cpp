@@ -111,8 +111,7 @@ int main(int argc, char** argv) {
                 << " s (total " << report.total_seconds << " s) into " << output_directory << "\n";
       return 0;
     }
-    const auto truth = eyeray::truth::compute_ground_truth(scene.camera, scene.eye, scene.leds,
-                                                           scene.truth, scene.face);
+    const auto truth = eyeray::scene::scene_ground_truth(scene);
     const std::string text =
         eyeray::io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n";
     if (output_file.empty() || output_file == "-") {

@@ -147,7 +147,25 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
     j["eyelids"] = {{"upper_openness", e.upper_openness},
                     {"lower_openness", e.lower_openness},
                     {"fissure_width_mm", e.fissure_width_mm},
-                    {"canthal_tilt_deg", e.canthal_tilt_deg}};
+                    {"canthal_tilt_deg", e.canthal_tilt_deg},
+                    {"eyelash_count", scene.face.hairs.size()}};
+    if (t.eyelids) {
+      const auto& lt = *t.eyelids;
+      auto margin = [](const std::vector<truth::MarginPoint>& points) {
+        json a = json::array();
+        for (const auto& m : points)
+          a.push_back({{"s", m.s},
+                       {"valid", m.valid},
+                       {"p_img_px", m.valid ? vec(m.p_img) : json(nullptr)},
+                       {"p_world_mm", m.valid ? vec(m.p_world) : json(nullptr)}});
+        return a;
+      };
+      j["eyelids"]["fissure_height_mm"] = lt.fissure_height_mm;
+      j["eyelids"]["upper_margin"] = margin(lt.upper_margin);
+      j["eyelids"]["lower_margin"] = margin(lt.lower_margin);
+      j["eyelids"]["nasal_canthus"] = point_json(lt.nasal_canthus);
+      j["eyelids"]["temporal_canthus"] = point_json(lt.temporal_canthus);
+    }
   } else {
     j["eyelids"] = nullptr;
   }
@@ -160,6 +178,11 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
   j["pupil"] = contour_json(t.pupil, g.pupil_radius_mm);
   j["pupil"]["centre_refracted"] = contour_point_json(t.pupil_centre_refracted);
   j["pupil"]["centre_refracted"].erase("angle_deg");
+  j["pupil"]["area"] = {{"area_px2", t.pupil_area.area_px2},
+                        {"visible_area_px2", t.pupil_area.visible_area_px2},
+                        {"visible_fraction", t.pupil_area.visible_fraction},
+                        {"cells", t.pupil_area.cells},
+                        {"cells_used", t.pupil_area.cells_used}};
   j["iris"] = contour_json(t.iris, g.iris_radius_mm);
   j["limbus"] = contour_json(t.limbus, g.limbus_radius_mm());
   json glints = json::array();

@@ -20,6 +20,94 @@ bool point_inside_mesh(const TriangleMesh& mesh, const Vec3& p) {
   return crossings % 2 == 1;
 }
 
+MeshIndex::MeshIndex(const std::vector<TriangleMesh>& meshes) {
+  for (const auto& mesh : meshes)
+    for (const auto& tri : mesh.triangles)
+      triangles_.push_back({mesh.positions[tri[0]], mesh.positions[tri[1]], mesh.positions[tri[2]]});
+  if (!triangles_.empty()) {
+    nodes_.reserve(2 * triangles_.size());
+    build(0, static_cast<int>(triangles_.size()));
+  }
+}
+
+int MeshIndex::build(int first, int count) {
+  const int index = static_cast<int>(nodes_.size());
+  nodes_.push_back({});
+  Vec3 lower = Vec3::Constant(std::numeric_limits<double>::infinity()), upper = -lower;
+  Vec3 c_lower = lower, c_upper = upper;
+  for (int i = first; i < first + count; ++i) {
+    const Triangle& t = triangles_[i];
+    lower = lower.cwiseMin(t.a).cwiseMin(t.b).cwiseMin(t.c);
+    upper = upper.cwiseMax(t.a).cwiseMax(t.b).cwiseMax(t.c);
+    const Vec3 centroid = (t.a + t.b + t.c) / 3.0;
+    c_lower = c_lower.cwiseMin(centroid);
+    c_upper = c_upper.cwiseMax(centroid);
+  }
+  // Padded beyond rounding, so that a hit on a box's face is never lost.
+  const Vec3 pad = 1e-9 * (Vec3::Ones() + lower.cwiseAbs().cwiseMax(upper.cwiseAbs()));
+  nodes_[index].lower = lower - pad;
+  nodes_[index].upper = upper + pad;
+  if (count <= 4) {
+    nodes_[index].first = first;
+    nodes_[index].count = count;
+    return index;
+  }
+  int axis = 0;
+  const Vec3 extent = c_upper - c_lower;
+  if (extent.y() > extent[axis]) axis = 1;
+  if (extent.z() > extent[axis]) axis = 2;
+  const int half = count / 2;
+  std::nth_element(triangles_.begin() + first, triangles_.begin() + first + half, triangles_.begin() + first + count,
+                   [axis](const Triangle& p, const Triangle& q) {
+                     return p.a[axis] + p.b[axis] + p.c[axis] < q.a[axis] + q.b[axis] + q.c[axis];
+                   });
+  build(first, half);
+  const int second = build(first + half, count - half);
+  nodes_[index].second = second;
+  return index;
+}
+
+double MeshIndex::first_hit(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
+  if (nodes_.empty()) return t_max;
+  // Slab test against each box, with the reciprocal direction (inf for zero components).
+  const Vec3 inv(1.0 / dir.x(), 1.0 / dir.y(), 1.0 / dir.z());
+  auto box_hit = [&](const Node& n, double t_far) {
+    double t0 = t_min, t1 = t_far;
+    for (int a = 0; a < 3; ++a) {
+      double ta = (n.lower[a] - origin[a]) * inv[a], tb = (n.upper[a] - origin[a]) * inv[a];
+      if (std::isnan(ta) || std::isnan(tb)) {  // origin on a slab plane of a parallel ray
+        if (origin[a] < n.lower[a] || origin[a] > n.upper[a]) return false;
+        continue;
+      }
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return false;
+    }
+    return true;
+  };
+  double best = t_max;
+  int stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& n = nodes_[stack[--top]];
+    if (!box_hit(n, best)) continue;
+    if (n.count > 0) {
+      for (int i = n.first; i < n.first + n.count; ++i) {
+        const Triangle& t = triangles_[i];
+        const auto hit = core::line_triangle_hit(origin, dir, t.a, t.b, t.c);
+        if (hit && *hit > t_min && *hit < best) best = *hit;
+      }
+    } else {
+      const int self = static_cast<int>(&n - nodes_.data());
+      stack[top++] = n.second;
+      stack[top++] = self + 1;
+    }
+  }
+  return best;
+}
+
 namespace {
 
 /// Distance from p to the segment [a, b].

@@ -91,7 +91,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   };
 
   const truth::GroundTruth truth =
-      truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, scene.truth, scene.face);
+      scene::scene_ground_truth(scene);
   io::write_text_atomically(add("truth.json"),
                             io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n");
 

@@ -100,4 +100,10 @@ Scene build_scene(const SceneDescription& d) {
   return scene;
 }
 
+truth::GroundTruth scene_ground_truth(const Scene& scene) {
+  if (!scene.eyelids) return truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, scene.truth, scene.face);
+  const model::Eyelids lids(*scene.eyelids, scene.eye);
+  return truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, scene.truth, scene.face, &lids);
+}
+
 }  // namespace eyeray::scene

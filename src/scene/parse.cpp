@@ -454,6 +454,9 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     if (value > 0 && value < 8)
       problems.add(truth.path_of(key) + " = " + std::to_string(value) + ": must be " + off_or_range);
   }
+  scene.truth.eyelid_margin_points = truth.integer("eyelid_margin_points", 64, 2, 100000);
+  scene.truth.pupil_area_rings = truth.integer("pupil_area_rings", 48, 0, 4096, "an integer, 0 (off) or in [1, 4096]");
+  scene.truth.pupil_area_sectors = truth.integer("pupil_area_sectors", 256, 3, 65536);
   truth.finish();
   parse_render(root.object("render"), base_directory, scene);
   if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye, scene);

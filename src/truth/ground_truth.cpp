@@ -5,6 +5,8 @@
 
 #include <Eigen/SVD>
 
+#include <limits>
+
 #include "eyeray/model/sphere_paths.hpp"
 
 namespace eyeray::truth {
@@ -219,9 +221,139 @@ bool segment_hits_face(const Vec3& a, const Vec3& b, const model::Face& face) {
   return false;
 }
 
+namespace {
+
+/// The face with its meshes indexed, for many queries.
+struct IndexedFace {
+  explicit IndexedFace(const model::Face& f) : face(f), index(f.meshes) {}
+  const model::Face& face;
+  model::MeshIndex index;
+  bool segment_hits(const Vec3& a, const Vec3& b) const {
+    if (index.first_hit(a, b - a, 1e-9, 1.0 - 1e-9) < 1.0 - 1e-9) return true;
+    for (const auto& hair : face.hairs)
+      if (model::segment_hits_hair(a, b, hair)) return true;
+    return false;
+  }
+};
+
+/// Whether the pinhole ray through pixel p_img meets the face's meshes before the eye (the
+/// union of the eyeball's and the cornea's balls, whose surface is sclera and cornea); false
+/// when it meets neither or the pixel has no ray. Hairs are not part of the lid's edge.
+std::optional<bool> meshes_first(const model::Camera& camera, const model::Eye& eye, const model::MeshIndex& index,
+                                 const Vec2& p_img, Vec3* hit_world = nullptr) {
+  const auto m = camera.pixel_to_normalized(p_img);
+  if (!m) return std::nullopt;
+  const Vec3 o = camera.position_world();
+  const Vec3 d = camera.direction_to_world(Vec3(m->x(), m->y(), 1.0)).normalized();
+  const auto& g = eye.geometry();
+  double t_eye = std::numeric_limits<double>::infinity();
+  if (const auto t = core::first_sphere_hit(o, d, eye.eyeball_centre_world(), g.eyeball_radius_mm)) t_eye = *t;
+  if (const auto t = core::first_sphere_hit(o, d, eye.cornea_centre_world(), g.cornea_radius_mm)) t_eye = std::min(t_eye, *t);
+  const double t_mesh = index.first_hit(o, d, 0.0, 1e30);
+  if (hit_world) *hit_world = o + t_mesh * d;
+  return t_mesh < t_eye && t_mesh < 1e30;
+}
+
+}  // namespace
+
+EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& eye,
+                                 const model::Eyelids& lids, const model::Face& face, int n) {
+  EyelidTruth out;
+  const auto& p = lids.parameters();
+  out.upper_openness = p.upper_openness;
+  out.lower_openness = p.lower_openness;
+  const double phi_n = lids.nasal_canthus_azimuth(), phi_t = lids.temporal_canthus_azimuth();
+  const double phi_mid = 0.5 * (phi_n + phi_t);
+  out.fissure_height_mm = (lids.margin_point_world(model::Lid::upper, phi_mid) -
+                           lids.margin_point_world(model::Lid::lower, phi_mid)).norm();
+  out.nasal_canthus = projected(camera, lids.margin_point_world(model::Lid::upper, phi_n));
+  out.temporal_canthus = projected(camera, lids.margin_point_world(model::Lid::upper, phi_t));
+  const model::MeshIndex index(face.meshes);
+  const Vec3 c = eye.eyeball_centre_world();
+  for (const model::Lid lid : {model::Lid::upper, model::Lid::lower}) {
+    auto& margin = lid == model::Lid::upper ? out.upper_margin : out.lower_margin;
+    const double away = lid == model::Lid::upper ? 1.0 : -1.0;
+    for (int k = 0; k < n; ++k) {
+      MarginPoint mp;
+      // Interior points only: at the canthi the margins meet.
+      mp.s = -1.0 + 2.0 * (k + 0.5) / n;
+      const double phi = phi_n + 0.5 * (mp.s + 1.0) * (phi_t - phi_n);
+      const double theta_u = lids.margin_elevation(model::Lid::upper, phi);
+      const double theta_l = lids.margin_elevation(model::Lid::lower, phi);
+      const double theta_m = lid == model::Lid::upper ? theta_u : theta_l;
+      // On the lid: its outer skin 1.5 mm beyond the margin; in the fissure: the eye's
+      // surface midway between the margins.
+      const double rho = lids.eye_extent_mm(model::orbit_direction(phi, theta_m)) + p.gap_mm + p.thickness_mm;
+      const Vec3 d_lid = model::orbit_direction(phi, theta_m + away * 1.5 / rho);
+      const Vec3 on_lid = c + (lids.eye_extent_mm(d_lid) + p.gap_mm + p.thickness_mm) * d_lid;
+      const Vec3 d_eye = model::orbit_direction(phi, 0.5 * (theta_u + theta_l));
+      const Vec3 on_eye = c + lids.eye_extent_mm(d_eye) * d_eye;
+      const auto a = camera.project_world_point(on_lid), b = camera.project_world_point(on_eye);
+      if (theta_u - theta_l > 1e-9 && a && b) {
+        const auto state_a = meshes_first(camera, eye, index, *a), state_b = meshes_first(camera, eye, index, *b);
+        if (state_a && state_b && *state_a && !*state_b) {
+          double lo = 0.0, hi = 1.0;  // lo: on the lid; hi: not
+          for (int it = 0; it < 40; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            const auto st = meshes_first(camera, eye, index, *a + mid * (*b - *a));
+            if (!st) break;
+            (*st ? lo : hi) = mid;
+          }
+          mp.p_img = *a + 0.5 * (lo + hi) * (*b - *a);
+          meshes_first(camera, eye, index, *a + lo * (*b - *a), &mp.p_world);
+          mp.valid = hi - lo < 1e-9;
+        }
+      }
+      margin.push_back(mp);
+    }
+  }
+  return out;
+}
+
+PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
+                             int rings, int sectors) {
+  PupilArea out;
+  if (rings < 1 || sectors < 3) return out;
+  const IndexedFace indexed(face);
+  const auto& g = eye.geometry();
+  const double z = g.iris_plane_z_mm();
+  // Images of the grid's corners: ring i at radius R i / rings, sector j at angle 2 pi j / sectors.
+  std::vector<std::optional<Vec2>> corner((rings + 1) * sectors);
+  for (int i = 0; i <= rings; ++i)
+    for (int j = 0; j < sectors; ++j) {
+      const ContourPoint cp = image_through_cornea(camera, eye,
+                                                   eye.circle_point_eye(g.pupil_radius_mm * i / rings, z, 2.0 * core::pi * j / sectors));
+      if (cp.valid) corner[i * sectors + j] = cp.p_img;
+    }
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < sectors; ++j) {
+      ++out.cells;
+      const int j1 = (j + 1) % sectors;
+      const std::optional<Vec2> q[4] = {corner[i * sectors + j], corner[(i + 1) * sectors + j],
+                                        corner[(i + 1) * sectors + j1], corner[i * sectors + j1]};
+      if (!q[0] || !q[1] || !q[2] || !q[3]) continue;
+      double twice = 0.0;
+      for (int k = 0; k < 4; ++k) {
+        const Vec2 &u = *q[k], &v = *q[(k + 1) % 4];
+        twice += u.x() * v.y() - u.y() * v.x();
+      }
+      const double area = 0.5 * std::abs(twice);
+      // The cell's centre (by area on the disc: radius sqrt of the ring's mean square).
+      const double r = g.pupil_radius_mm * std::sqrt(0.5 * (i * i + (i + 1) * (i + 1))) / rings;
+      const ContourPoint centre =
+          image_through_cornea(camera, eye, eye.circle_point_eye(r, z, 2.0 * core::pi * (j + 0.5) / sectors));
+      ++out.cells_used;
+      out.area_px2 += area;
+      if (centre.valid && (face.empty() || !indexed.segment_hits(centre.surface_world, camera.position_world())))
+        out.visible_area_px2 += area;
+    }
+  out.visible_fraction = out.area_px2 > 0.0 ? out.visible_area_px2 / out.area_px2 : 0.0;
+  return out;
+}
+
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const model::Face& face) {
+                                 const model::Face& face, const model::Eyelids* eyelids) {
   const auto& g = eye.geometry();
   GroundTruth t;
   t.pupil = refracted_circle(camera, eye, g.pupil_radius_mm, options.pupil_contour_points);
@@ -256,9 +388,10 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
   if (!face.empty()) {
     // Occlusion by the face: the light leaves the eye's surface towards the camera.
     const Vec3 camera_position = camera.position_world();
+    const IndexedFace indexed(face);
     auto occlude = [&](ContourPoint& p) {
       if (!p.path_found && p.through_cornea) return;
-      p.unoccluded_by_face = !segment_hits_face(p.surface_world, camera_position, face);
+      p.unoccluded_by_face = !indexed.segment_hits(p.surface_world, camera_position);
       p.valid = p.valid && p.unoccluded_by_face;
     };
     for (Contour* c : {&t.pupil, &t.iris, &t.limbus}) {
@@ -274,11 +407,14 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
     for (std::size_t i = 0; i < t.glints.size(); ++i) {
       auto& gl = t.glints[i];
       if (!gl.path_found) continue;
-      gl.unoccluded_by_face = !segment_hits_face(gl.surface_world, camera_position, face) &&
-                              !segment_hits_face(gl.surface_world, leds[i].position_world(), face);
+      gl.unoccluded_by_face = !indexed.segment_hits(gl.surface_world, camera_position) &&
+                              !indexed.segment_hits(gl.surface_world, leds[i].position_world());
       gl.visible = gl.visible && gl.unoccluded_by_face;
     }
   }
+  if (options.pupil_area_rings > 0)
+    t.pupil_area = compute_pupil_area(camera, eye, face, options.pupil_area_rings, options.pupil_area_sectors);
+  if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points);
   return t;
 }
 

@@ -44,6 +44,32 @@ struct Face {
   bool empty() const { return meshes.empty() && hairs.empty(); }
 };
 
+/// A bounding-volume hierarchy over the triangles of several meshes, for exact first-hit and
+/// any-hit queries in double precision (Moller-Trumbore at the leaves; boxes split at the
+/// median centroid of their longest axis). The ground truth's own index: independent of
+/// Embree's.
+class MeshIndex {
+ public:
+  explicit MeshIndex(const std::vector<TriangleMesh>& meshes);
+  /// Smallest t in (t_min, t_max) where origin + t dir meets a triangle (dir need not be
+  /// unit; t in units of |dir|), or t_max when none does.
+  double first_hit(const core::Vec3& origin, const core::Vec3& dir, double t_min, double t_max) const;
+  bool empty() const { return triangles_.empty(); }
+
+ private:
+  struct Triangle {
+    core::Vec3 a, b, c;
+  };
+  struct Node {
+    core::Vec3 lower, upper;
+    int first = 0, count = 0;  // a leaf's triangles; count 0: children at index+1 and `second`
+    int second = 0;
+  };
+  int build(int first, int count);
+  std::vector<Triangle> triangles_;
+  std::vector<Node> nodes_;
+};
+
 /// Whether p lies inside a closed, consistently oriented mesh (parity of the crossings of a
 /// ray from p in a fixed generic direction, Moller-Trumbore).
 bool point_inside_mesh(const TriangleMesh& mesh, const core::Vec3& p);

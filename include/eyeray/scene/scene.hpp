@@ -65,4 +65,8 @@ struct Scene {
 /// core::ValidationError naming eye.gaze.target_mm.
 Scene build_scene(const SceneDescription& description);
 
+/// The scene's ground truth: the eye, its glints and the face's occlusion, and with eyelids
+/// their margins and canthi.
+truth::GroundTruth scene_ground_truth(const Scene& scene);
+
 }  // namespace eyeray::scene

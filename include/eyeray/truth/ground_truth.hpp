@@ -24,6 +24,9 @@ struct Options {
   int pupil_contour_points = 64;
   int iris_contour_points = 64;
   int limbus_contour_points = 64;
+  int eyelid_margin_points = 64;   ///< per lid, along the margin between the canthi
+  int pupil_area_rings = 48;       ///< polar grid on the pupil disc for its visible area
+  int pupil_area_sectors = 256;
 };
 
 /// One point of a contour (a circle on the eye) as the camera sees it.
@@ -91,6 +94,39 @@ struct Glint {
   std::optional<Ellipse> image_ellipse;
 };
 
+/// The refracted pupil's area in the image, and how much of it the face leaves visible:
+/// the pupil disc cut into a polar grid of cells, each cell's corners imaged through the
+/// cornea, its image area by the shoelace formula, visible when its centre is (valid and not
+/// hidden by the face). Cells with a corner that has no valid image are left out of both.
+struct PupilArea {
+  double area_px2 = 0.0;          ///< refracted pupil, ignoring the face
+  double visible_area_px2 = 0.0;  ///< the part not hidden by lids or lashes
+  double visible_fraction = 0.0;  ///< visible / area (0 when the area is 0)
+  int cells = 0, cells_used = 0;
+};
+
+/// One point of a lid margin's image: where, along the image line from a point on the lid
+/// (its outer skin 1.5 mm beyond the margin) to a point on the eye in the fissure (midway
+/// between the margins), the first surface met by the pixel's ray changes from the face's
+/// meshes to the eye, found by bisection with exact ray-triangle and ray-sphere tests. This is
+/// the lid's edge as the camera sees it (the silhouette of the rounded margin against the
+/// eye), the counterpart of UnityEyes' interior-margin points.
+struct MarginPoint {
+  double s = 0.0;               ///< along the fissure: -1 nasal canthus .. +1 temporal canthus
+  bool valid = false;           ///< false where the lids meet (closed), or no edge was found
+  Vec2 p_img = Vec2::Zero();    ///< pixel (distorted)
+  Vec3 p_world = Vec3::Zero();  ///< where that pixel's ray grazes the lid
+};
+
+struct EyelidTruth {
+  double upper_openness = 1.0, lower_openness = 1.0;
+  /// 3-D distance between the two margins' inner points at the fissure's middle (mm).
+  double fissure_height_mm = 0.0;
+  std::vector<MarginPoint> upper_margin, lower_margin;  ///< nasal to temporal
+  /// Where the margins meet, on the lids' inner surface (3-D), with their pixels.
+  ProjectedPoint nasal_canthus, temporal_canthus;
+};
+
 struct GroundTruth {
   Contour pupil;
   Contour iris;
@@ -101,6 +137,8 @@ struct GroundTruth {
   ProjectedPoint eyeball_centre, cornea_centre, corneal_apex, pupil_centre, limbus_centre;
   Axis optical_axis, visual_axis;
   std::vector<Glint> glints;
+  PupilArea pupil_area;
+  std::optional<EyelidTruth> eyelids;  ///< with eyelids
 };
 
 /// Image of a point inside the anterior chamber (behind the cornea) seen through the cornea.
@@ -121,9 +159,18 @@ Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const mo
 /// side or LED side) meets it is not visible. Tested by exact segment-triangle intersection
 /// (Moller & Trumbore 1997) and the convex segment-hair test of model/face_geometry,
 /// independent of the renderer's Embree queries.
+/// `eyelids`: the lids that made the face's meshes, for their margins and canthi.
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const model::Face& face = {});
+                                 const model::Face& face = {}, const model::Eyelids* eyelids = nullptr);
+
+/// The lid margins and canthi in the image (see EyelidTruth).
+EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& eye,
+                                 const model::Eyelids& eyelids, const model::Face& face, int points_per_margin);
+
+/// The pupil's refracted area and its visible part (see PupilArea).
+PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
+                             int rings, int sectors);
 
 /// Whether the segment from a to b crosses any triangle of the meshes (its end points
 /// excluded by 1e-9 of its length).
