@@ -32,6 +32,7 @@ add_library(eyeray
   src/model/sphere_paths.cpp
   src/model/eyelids.cpp
   src/model/eyelashes.cpp
+  src/model/periocular.cpp
   src/model/face_geometry.cpp
   src/truth/ellipse.cpp
   src/truth/ground_truth.cpp

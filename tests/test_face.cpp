@@ -9,6 +9,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "coverage_iso.hpp"
 #include "eyeray/core/errors.hpp"
 #include "eyeray/core/rng.hpp"
 #include "eyeray/model/face_geometry.hpp"
@@ -343,4 +344,143 @@ TEST(Face, MeshIndexAgreesWithBruteForce) {
     hits += brute < 1e30;
   }
   EXPECT_GT(hits, 100);
+}
+
+// The consistency of the rendering issue with the whole face present (lids, lashes, skin,
+// caruncle): on the visible part of the pupil, the rendered coverage's 0.5 iso-line lies on
+// the analytic refracted contour (points next to any face coverage are the face's edges, not
+// the pupil's, and are left out), and the visible glints' coverage centroids match their
+// analytic images.
+TEST(Face, RenderConsistencyHoldsWithTheFace) {
+  const auto s = make(R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 4, "pixel_pitch_um": 3},
+    "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [80, 40, 1000]}},
+    "leds": [{"position_mm": [-14, -2, 38], "radius_mm": 1.0}, {"position_mm": [16, 4, 38], "radius_mm": 1.0}],
+    "eyelids": {"closedness": 0.35}, "face": {}})");
+  ASSERT_EQ(s.face.meshes.size(), 4u);  // lids, skin, caruncle
+  ASSERT_FALSE(s.face.hairs.empty());
+  auto options = s.truth;
+  options.pupil_contour_points = 1024;
+  const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, options, s.face);
+  ASSERT_GT(t.pupil.valid_count, 100);
+  ASSERT_LT(t.pupil.valid_count, 1024);  // partly hidden
+  double x_min = 1e30, y_min = 1e30, x_max = -1e30, y_max = -1e30;
+  for (const auto& p : t.pupil.points) {
+    if (!p.p_img) continue;
+    x_min = std::min(x_min, p.p_img->x());
+    y_min = std::min(y_min, p.p_img->y());
+    x_max = std::max(x_max, p.p_img->x());
+    y_max = std::max(y_max, p.p_img->y());
+  }
+  const render::PixelRegion region{static_cast<int>(x_min) - 4, static_cast<int>(y_min) - 4,
+                                   static_cast<int>(x_max - x_min) + 9, static_cast<int>(y_max - y_min) + 9};
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
+  const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 12);
+  const auto face = lid_coverage(cov, true);
+  auto face_at = [&](int x, int y) { return face[(y - region.y0) * region.width + (x - region.x0)]; };
+  int checked = 0;
+  double worst = 0.0;
+  for (const auto& q : eyeray::test_support::iso_points(cov, render::Label::pupil)) {
+    const int x = static_cast<int>(std::lround(q.x)), y = static_cast<int>(std::lround(q.y));
+    bool near_face = false;
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx) near_face |= face_at(x + dx, y + dy) > 0.0f;
+    if (near_face) continue;
+    // Distance to the analytic contour's polyline through its valid points.
+    double best = 1e30;
+    const auto& cp = t.pupil.points;
+    for (std::size_t i = 0; i < cp.size(); ++i) {
+      const auto& a = cp[i];
+      const auto& b = cp[(i + 1) % cp.size()];
+      if (!a.valid || !b.valid) continue;
+      const Vec2 d = *b.p_img - *a.p_img, w = Vec2(q.x, q.y) - *a.p_img;
+      const double f = std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (w - f * d).norm());
+    }
+    worst = std::max(worst, best);
+    EXPECT_LT(best, 0.06) << "iso point " << q.x << " " << q.y;
+    ++checked;
+  }
+  std::cout << checked << " visible pupil boundary points, worst " << worst << " px from the contour\n";
+  EXPECT_GT(checked, 100);
+  // Glints: the visible ones' coverage centroids.
+  int glints = 0;
+  for (const auto& g : t.glints) {
+    if (!g.visible || !g.image_ellipse) continue;
+    const int half = static_cast<int>(std::ceil(g.image_ellipse->semi_major)) + 3;
+    const render::PixelRegion r{static_cast<int>(g.p_img->x()) - half, static_cast<int>(g.p_img->y()) - half,
+                                2 * half + 1, 2 * half + 1};
+    const auto gc = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, r, 16);
+    double area = 0.0, sx = 0.0, sy = 0.0;
+    for (int y = 0; y < r.height; ++y)
+      for (int x = 0; x < r.width; ++x) {
+        const double wgt = gc.glint[y * r.width + x];
+        area += wgt;
+        sx += wgt * (r.x0 + x);
+        sy += wgt * (r.y0 + y);
+      }
+    ASSERT_GT(area, 0.5);
+    EXPECT_LT((Vec2(sx / area, sy / area) - *g.p_img).norm(), 0.3) << "led " << g.led_index;
+    ++glints;
+  }
+  EXPECT_GE(glints, 1);
+}
+
+// The periocular skin sits under the lids and behind the fissure: adding it to open lids
+// hides no pupil point and no glint that the lids alone leave visible, from a frontal, a
+// near-eye and a side camera, and across gaze; with a blink half-way it still hides nothing
+// more. And the skin is there: it fills most of a wide frontal view.
+TEST(Face, PeriocularSkinHidesNothingTheLidsShow) {
+  const std::string cameras[] = {"[0, 5, 60]", "[8, -24, 36]", "[-30, 6, 40]"};
+  const std::string gazes[] = {"[0, 0, 1000]", "[300, 200, 1000]", "[-400, -150, 1000]"};
+  int compared = 0;
+  for (const auto& camera : cameras)
+    for (const auto& gaze : gazes)
+      for (const char* lids : {R"({"closedness": 0})", R"({"closedness": 0.5})"}) {
+        const std::string base = R"({"camera": {"position_mm": )" + camera + R"(, "look_at_mm": [0, 0, 10],
+            "focal_length_mm": 4, "pixel_pitch_um": 3},
+          "eye": {"pupil_radius_mm": 3, "gaze": {"target_mm": )" + gaze + R"(}},
+          "leds": [{"position_mm": [-14, -2, 38], "radius_mm": 0.5}, {"position_mm": [16, 4, 38], "radius_mm": 0.5}],
+          "eyelids": )" + lids;
+        const auto without = make(base + "}");
+        const auto with = make(base + R"(, "face": {}})");
+        ASSERT_EQ(with.face.meshes.size(), without.face.meshes.size() + 2);
+        const auto a = scene::scene_ground_truth(without), b = scene::scene_ground_truth(with);
+        for (std::size_t i = 0; i < a.pupil.points.size(); ++i)
+          EXPECT_EQ(a.pupil.points[i].valid, b.pupil.points[i].valid) << camera << " " << gaze << " " << lids << " point " << i;
+        for (std::size_t i = 0; i < a.glints.size(); ++i) EXPECT_EQ(a.glints[i].visible, b.glints[i].visible);
+        EXPECT_NEAR(a.pupil_area.visible_fraction, b.pupil_area.visible_fraction, 1e-12);
+        compared += a.pupil.valid_count;
+      }
+  EXPECT_GT(compared, 500);
+  // The skin fills a wide frontal view (no background between lids and face).
+  const auto s = make(R"({"camera": {"position_mm": [0, 5, 80], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 2.5, "pixel_pitch_um": 3, "resolution_px": [160, 120]},
+    "eye": {"pupil_radius_mm": 3}, "eyelids": {}, "face": {}})");
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
+  const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, {}, 2);
+  double background = 0.0;
+  for (const float c : cov.coverage[static_cast<int>(render::Label::background)]) background += c;
+  EXPECT_EQ(background, 0.0);
+}
+
+TEST(Face, BadFaceParametersAreRefused) {
+  auto messages = [](const std::string& json) {
+    try {
+      scene::build_scene(scene::parse_scene(scene::Json::parse(json)));
+    } catch (const eyeray::core::ValidationError& e) {
+      return e.messages();
+    }
+    return std::vector<std::string>{};
+  };
+  EXPECT_EQ(messages(R"({"face": {}})"),
+            std::vector<std::string>{"face: needs eyelids (the skin is set around them); add an \"eyelids\" section"});
+  EXPECT_EQ(messages(R"({"eyelids": {}, "face": {"brow_height_mm": 3}})"),
+            std::vector<std::string>{"face.brow_height_mm = 3: must be in [8.0, 30.0]"});
+  EXPECT_EQ(messages(R"({"eyelids": {}, "face": {"junction_down_mm": 13}})"),
+            std::vector<std::string>{"face.junction_down_mm = 13.0: the skin's blend (1.15 times it) must end within the "
+                                     "lids' reach, 13.61955415 mm from the eye's axis (raise eyelids.extent_deg or lower it)"});
+  const auto behind = messages(R"({"camera": {"position_mm": [0, 30, 5], "look_at_mm": [0, 0, 10]}, "eyelids": {}, "face": {}})");
+  ASSERT_EQ(behind.size(), 1u);
+  EXPECT_EQ(behind[0], "camera.position_mm = [0.0, 30.0, 5.0]: behind the face's skin (see face)");
 }

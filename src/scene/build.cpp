@@ -38,7 +38,7 @@ Scene build_scene(const SceneDescription& d) {
   }
   if (!(white > 0.0)) white = 1.0;
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
-              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, {}};
+              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, {}};
   if (d.eyelids) {
     const model::Eyelids lids(*d.eyelids, scene.eye);
     scene.face.meshes.push_back(lids.mesh(model::Lid::upper));
@@ -46,6 +46,37 @@ Scene build_scene(const SceneDescription& d) {
     if (d.eyelashes)
       for (auto& lash : model::make_eyelashes(*d.eyelashes, lids, d.render.seed))
         scene.face.hairs.push_back(std::move(lash.hair));
+    std::vector<std::string> skin_problems;
+    if (d.face) {
+      const model::PeriocularSkin skin(*d.face, lids, scene.eye);
+      scene.face.meshes.push_back(skin.mesh());
+      if (d.face->caruncle) scene.face.meshes.push_back(skin.caruncle_mesh());
+      // The camera and the LEDs in front of the skin; the skin behind the open fissure (the
+      // margins' inner points, where the eye shows, lie inside the socket).
+      auto behind_skin = [&](const core::Vec3& p) {
+        const auto z = skin.depth_world(p.x(), p.y());
+        return z && p.z() <= *z;
+      };
+      if (behind_skin(scene.camera.position_world()))
+        skin_problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) +
+                                ": behind the face's skin (see face)");
+      for (std::size_t i = 0; i < scene.leds.size(); ++i)
+        if (behind_skin(scene.leds[i].position_world() - scene.leds[i].parameters().radius_mm * core::Vec3::UnitZ()))
+          skin_problems.push_back("leds[" + std::to_string(i) + "].position_mm = " +
+                                  show_vec3(scene.leds[i].position_world()) + ": the LED's sphere reaches behind the face's skin");
+      // The skin's blend onto the face must end inside the lid shell's reach (where the lids'
+      // far rims stay under it): the junction ellipse times 1.15 within the shell radius.
+      const double shell = scene.eye.geometry().eyeball_radius_mm + d.eyelids->gap_mm + d.eyelids->thickness_mm;
+      for (const auto& [name, value] : {std::pair{"junction_up_mm", d.face->junction_up_mm},
+                                        std::pair{"junction_down_mm", d.face->junction_down_mm},
+                                        std::pair{"junction_nasal_mm", d.face->junction_nasal_mm},
+                                        std::pair{"junction_temporal_mm", d.face->junction_temporal_mm}})
+        if (1.15 * value > shell * std::sin(core::deg_to_rad(d.eyelids->extent_deg)))
+          skin_problems.push_back(std::string("face.") + name + " = " + show_number(value) +
+                                  ": the skin's blend (1.15 times it) must end within the lids' reach, " +
+                                  show_number(shell * std::sin(core::deg_to_rad(d.eyelids->extent_deg))) +
+                                  " mm from the eye's axis (raise eyelids.extent_deg or lower it)");
+    }
     // Nothing may sit inside a lid: the camera, an LED's centre or the ends of its three
     // diameters.
     std::vector<std::string> problems;
@@ -95,6 +126,7 @@ Scene build_scene(const SceneDescription& d) {
                              ": the LED's sphere touches an eyelash (see eyelids.eyelashes)");
           break;
         }
+    problems.insert(problems.end(), skin_problems.begin(), skin_problems.end());
     if (!problems.empty()) throw core::ValidationError(problems);
   }
   return scene;

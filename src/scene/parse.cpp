@@ -373,6 +373,26 @@ model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters
   return p;
 }
 
+model::PeriocularParameters parse_face(ObjectReader r) {
+  model::PeriocularParameters p;
+  p.base_depth_mm = r.number("base_depth_mm", p.base_depth_mm, {0.0, 20.0});
+  p.brow_height_mm = r.number("brow_height_mm", p.brow_height_mm, {8.0, 30.0});
+  p.brow_prominence_mm = r.number("brow_prominence_mm", p.brow_prominence_mm, {-5.0, 15.0});
+  p.midline_mm = r.number("midline_mm", p.midline_mm, {20.0, 45.0});
+  p.nose_bridge_mm = r.number("nose_bridge_mm", p.nose_bridge_mm, {0.0, 30.0});
+  p.cheek_prominence_mm = r.number("cheek_prominence_mm", p.cheek_prominence_mm, {-5.0, 10.0});
+  p.temple_recess_mm = r.number("temple_recess_mm", p.temple_recess_mm, {0.0, 30.0});
+  p.junction_up_mm = r.number("junction_up_mm", p.junction_up_mm, {3.0, 14.0});
+  p.junction_down_mm = r.number("junction_down_mm", p.junction_down_mm, {3.0, 14.0});
+  p.junction_nasal_mm = r.number("junction_nasal_mm", p.junction_nasal_mm, {3.0, 14.0});
+  p.junction_temporal_mm = r.number("junction_temporal_mm", p.junction_temporal_mm, {3.0, 14.0});
+  p.half_width_mm = r.number("half_width_mm", p.half_width_mm, {15.0, 200.0});
+  p.resolution_mm = r.number("resolution_mm", p.resolution_mm, {0.1, 5.0});
+  p.caruncle = r.boolean("caruncle", p.caruncle);
+  r.finish();
+  return p;
+}
+
 void parse_render(ObjectReader r, const std::filesystem::path& base_directory, SceneDescription& scene) {
   render::RenderSettings& rs = scene.render;
   rs.samples_per_pixel = r.integer("samples_per_pixel", rs.samples_per_pixel, 1, 1 << 20);
@@ -460,6 +480,10 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   truth.finish();
   parse_render(root.object("render"), base_directory, scene);
   if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye, scene);
+  if (root.has("face")) {
+    scene.face = parse_face(root.object("face"));
+    if (!scene.eyelids) problems.add("face: needs eyelids (the skin is set around them); add an \"eyelids\" section");
+  }
   root.finish();
 
   if (problems.empty()) {

@@ -5,6 +5,7 @@
 
 #include <Eigen/SVD>
 
+#include <algorithm>
 #include <limits>
 
 #include "eyeray/model/sphere_paths.hpp"
@@ -225,13 +226,30 @@ namespace {
 
 /// The face with its meshes indexed, for many queries.
 struct IndexedFace {
-  explicit IndexedFace(const model::Face& f) : face(f), index(f.meshes) {}
+  explicit IndexedFace(const model::Face& f) : face(f), index(f.meshes) {
+    // A ball around each hair (its points' centroid, reaching every swept sphere).
+    for (const auto& hair : f.hairs) {
+      Vec3 c = Vec3::Zero();
+      for (const auto& p : hair.points) c += p / static_cast<double>(hair.points.size());
+      double r = 0.0;
+      for (std::size_t i = 0; i < hair.points.size(); ++i) r = std::max(r, (hair.points[i] - c).norm() + hair.radii_mm[i]);
+      hair_balls.push_back({c, r});
+    }
+  }
   const model::Face& face;
   model::MeshIndex index;
+  std::vector<std::pair<Vec3, double>> hair_balls;
   bool segment_hits(const Vec3& a, const Vec3& b) const {
     if (index.first_hit(a, b - a, 1e-9, 1.0 - 1e-9) < 1.0 - 1e-9) return true;
-    for (const auto& hair : face.hairs)
-      if (model::segment_hits_hair(a, b, hair)) return true;
+    const Vec3 ab = b - a;
+    const double len2 = ab.squaredNorm();
+    for (std::size_t h = 0; h < face.hairs.size(); ++h) {
+      // Skip hairs whose ball the segment misses.
+      const auto& [c, r] = hair_balls[h];
+      const double s = len2 > 0.0 ? std::clamp((c - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      if ((a + s * ab - c).squaredNorm() > r * r) continue;
+      if (model::segment_hits_hair(a, b, face.hairs[h])) return true;
+    }
     return false;
   }
 };

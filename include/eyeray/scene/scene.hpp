@@ -12,6 +12,7 @@
 #include "eyeray/model/eyelids.hpp"
 #include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
+#include "eyeray/model/periocular.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/materials.hpp"
 #include "eyeray/scene/json_reader.hpp"
@@ -36,6 +37,8 @@ struct SceneDescription {
   std::optional<model::EyelidParameters> eyelids;
   /// Their lashes (eyelids.eyelashes), present with the eyelids.
   std::optional<model::EyelashParameters> eyelashes;
+  /// The periocular skin and the caruncle (docs/face.md); needs eyelids.
+  std::optional<model::PeriocularParameters> face;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every
@@ -57,7 +60,9 @@ struct Scene {
   double white_radiance = 1.0;  ///< resolved
   std::optional<model::EyelidParameters> eyelids;
   std::optional<model::EyelashParameters> eyelashes;
-  /// The face: the upper and lower lid's meshes and their lashes, when there are lids.
+  std::optional<model::PeriocularParameters> periocular;
+  /// The face: the upper and lower lid's meshes, then the periocular skin and the caruncle
+  /// when asked for, and the lashes.
   model::Face face;
 };
 

@@ -1,0 +1,73 @@
+// The periocular skin (issue 4): brow ridge, upper lid crease, cheek, nose bridge and temple
+// as one smooth height field in front of the eye, into which the eyelids are set, and the
+// caruncle in the inner canthus. Pure geometry.
+//
+// Frame: the orbit frame of eyelids.hpp (origin at the eye's rotation centre, the world's
+// axes; +z out of the face, +y up). With u the horizontal coordinate towards the nose (+x for
+// a right eye, -x for a left one) and v = y, the skin is a height field z(u, v), made of three
+// surfaces blended smoothly:
+// - in the open fissure (and 0.5-1.5 mm beyond the lids' margins), deep behind the eye, so
+//   that only the lids and the eye show there;
+// - under the lids, the lid shell's sphere (eyeball radius + gap + thickness) 0.15 mm inside,
+//   so that the skin lies just under the lids' outer surface and fills the groove where the
+//   margins meet beyond the canthi;
+// - beyond the junction ellipse (semi-axes up, down, nasal, temporal: the upper lid crease,
+//   the lid-cheek junction and the sides), the face's shape F: a base depth, a Gaussian brow
+//   ridge, a nose bridge rising towards the midline, a cheek and the temple falling away;
+//   F is raised smoothly to at least 0.3 mm above the lid shell, so that the skin leaves the
+//   shell at a shallow angle instead of a crease.
+// The skin rises from under the lid shell through it just outside the junction ellipse, over
+// a blend of 15 % of its radius. Sizes after adult anthropometry (Farkas 1994): interocular
+// (pupil) distance about 62 mm, upper lid crease 8-10 mm above the lash line, the nasal
+// bridge several millimetres in front of the corneal apices and the lateral orbital rim
+// 15-20 mm behind them. Appearance parameters, not a population model.
+#pragma once
+
+#include "eyeray/model/eyelids.hpp"
+#include "eyeray/model/face_geometry.hpp"
+
+namespace eyeray::model {
+
+struct PeriocularParameters {
+  double base_depth_mm = 9.0;          ///< F's base: skin depth in front of the eye's centre
+  double brow_height_mm = 15.0;        ///< brow ridge's crest above the eye's centre
+  double brow_prominence_mm = 3.5;     ///< how far the brow ridge stands out
+  double midline_mm = 31.0;            ///< eye centre to the face's midline (half the interocular distance)
+  double nose_bridge_mm = 12.0;        ///< rise of the skin from the inner canthus to the midline
+  double cheek_prominence_mm = 2.0;
+  double temple_recess_mm = 12.0;      ///< how far the skin falls away towards the temple
+  double junction_up_mm = 8.5;         ///< semi-axes of the junction ellipse, from the eye's centre
+  double junction_down_mm = 9.5;
+  double junction_nasal_mm = 11.5;
+  double junction_temporal_mm = 11.5;
+  double half_width_mm = 45.0;         ///< the height field spans +-half_width around the eye (and to the midline + 10 mm nasally)
+  double resolution_mm = 0.6;          ///< grid spacing
+  bool caruncle = true;
+};
+
+class PeriocularSkin {
+ public:
+  PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye);
+  const PeriocularParameters& parameters() const { return params_; }
+  /// Skin depth z (world, mm) at world (x, y); nullopt outside the height field's extent.
+  std::optional<double> depth_world(double x, double y) const;
+  /// The junction ellipse's radius at world (x, y): below 1 the skin lies under the lids.
+  double junction_radius(double x, double y) const;
+  /// The height field as a triangle mesh (skin), normals towards +z.
+  TriangleMesh mesh() const;
+  /// The caruncle: a small ellipsoid in the inner canthus on the eye's surface (skin).
+  TriangleMesh caruncle_mesh() const;
+
+ private:
+  double u_of(double x) const;
+  double depth(double u, double v) const;  // relative to the eye centre
+  double fissure_distance_mm(double u, double v) const;
+  PeriocularParameters params_;
+  const Eyelids* lids_;
+  const Eye* eye_;
+  double nasal_sign_;
+  core::Vec3 centre_;
+  double shell_radius_mm_;
+};
+
+}  // namespace eyeray::model

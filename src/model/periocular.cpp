@@ -1,0 +1,163 @@
+// The periocular skin's height field and the caruncle (see periocular.hpp).
+#include "eyeray/model/periocular.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace eyeray::model {
+
+using core::Vec3;
+
+namespace {
+
+double smoothstep(double edge0, double edge1, double x) {
+  const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
+  return t * t * (3.0 - 2.0 * t);
+}
+
+}  // namespace
+
+PeriocularSkin::PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye)
+    : params_(params), lids_(&lids), eye_(&eye) {
+  nasal_sign_ = eye.parameters().side == EyeSide::right ? 1.0 : -1.0;
+  centre_ = eye.eyeball_centre_world();
+  shell_radius_mm_ = eye.geometry().eyeball_radius_mm + lids.parameters().gap_mm + lids.parameters().thickness_mm;
+}
+
+double PeriocularSkin::u_of(double x) const { return nasal_sign_ * (x - centre_.x()); }
+
+double PeriocularSkin::junction_radius(double x, double y) const {
+  const double u = u_of(x), v = y - centre_.y();
+  const double au = u >= 0.0 ? params_.junction_nasal_mm : params_.junction_temporal_mm;
+  const double av = v >= 0.0 ? params_.junction_up_mm : params_.junction_down_mm;
+  return std::hypot(u / au, v / av);
+}
+
+double PeriocularSkin::fissure_distance_mm(double u, double v) const {
+  // Signed distance (mm, on the lid shell) into the open fissure: positive between the
+  // margins, negative under the lids; beyond the canthi, minus the distance to the nearer
+  // canthus.
+  const double R = shell_radius_mm_;
+  const double x = nasal_sign_ * u;
+  const double rho = std::hypot(x, v);
+  if (rho >= R) return -R;
+  const double phi = std::atan2(x, std::sqrt(R * R - rho * rho));
+  const double theta = std::asin(v / R);
+  const double phi_n = lids_->nasal_canthus_azimuth(), phi_t = lids_->temporal_canthus_azimuth();
+  const double lo = std::min(phi_n, phi_t), hi = std::max(phi_n, phi_t);
+  if (phi < lo || phi > hi) {
+    const double phi_c = phi < lo ? lo : hi;
+    const double theta_c = lids_->margin_elevation(Lid::upper, phi_c);
+    return -R * std::hypot(phi - phi_c, theta - theta_c);
+  }
+  const double up = lids_->margin_elevation(Lid::upper, phi), down = lids_->margin_elevation(Lid::lower, phi);
+  return R * std::min(theta - down, up - theta);
+}
+
+double PeriocularSkin::depth(double u, double v) const {
+  const auto& p = params_;
+  // The face's shape.
+  const double brow = p.brow_prominence_mm * std::exp(-std::pow((v - p.brow_height_mm) / 5.0, 2)) *
+                      (1.0 - 0.5 * smoothstep(-5.0, -30.0, u));
+  const double nose = p.nose_bridge_mm * smoothstep(10.0, p.midline_mm, u) * (1.0 - smoothstep(15.0, 30.0, v));
+  const double cheek = p.cheek_prominence_mm * std::exp(-std::pow((v + 22.0) / 9.0, 2) - std::pow((u + 2.0) / 16.0, 2));
+  const double temple = p.temple_recess_mm * smoothstep(-10.0, -38.0, u);
+  const double face = p.base_depth_mm + brow + nose + cheek - temple;
+  // The lid shell (flat beyond its equator), and the face raised smoothly above it (a soft
+  // maximum with 1 mm of rounding).
+  const double R = shell_radius_mm_;
+  const double shell = std::sqrt(std::max(0.0, R * R - u * u - v * v));
+  const double a = face, b = shell + 0.3;
+  const double raised = 0.5 * (a + b + std::sqrt((a - b) * (a - b) + 1.0));
+  // Blends: out of the fissure onto the shell, then from the shell to the face.
+  const double au = u >= 0.0 ? p.junction_nasal_mm : p.junction_temporal_mm;
+  const double av = v >= 0.0 ? p.junction_up_mm : p.junction_down_mm;
+  const double e = std::hypot(u / au, v / av);
+  const double w_face = smoothstep(1.0, 1.15, e);
+  const double w_lid = smoothstep(-0.5, -1.5, fissure_distance_mm(u, v));
+  const double deep = -5.0;
+  return (1.0 - w_lid) * deep + w_lid * ((1.0 - w_face) * (shell - 0.15) + w_face * raised);
+}
+
+std::optional<double> PeriocularSkin::depth_world(double x, double y) const {
+  const double u = u_of(x), v = y - centre_.y();
+  const double h = params_.half_width_mm;
+  if (u < -h || u > std::max(h, params_.midline_mm + 10.0) || v < -h || v > h) return std::nullopt;
+  return centre_.z() + depth(u, v);
+}
+
+TriangleMesh PeriocularSkin::mesh() const {
+  const double h = params_.half_width_mm, step = params_.resolution_mm;
+  const double u_min = -h, u_max = std::max(h, params_.midline_mm + 10.0);
+  const int nu = std::max(2, static_cast<int>(std::ceil((u_max - u_min) / step)) + 1);
+  const int nv = std::max(2, static_cast<int>(std::ceil(2.0 * h / step)) + 1);
+  TriangleMesh m;
+  m.positions.reserve(static_cast<std::size_t>(nu) * nv);
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
+      m.positions.push_back(centre_ + Vec3(nasal_sign_ * u, v, depth(u, v)));
+    }
+  for (int j = 0; j + 1 < nv; ++j)
+    for (int i = 0; i + 1 < nu; ++i) {
+      const int a = j * nu + i, b = a + 1, c = a + nu, d = c + 1;
+      m.triangles.push_back({a, b, d});
+      m.triangles.push_back({a, d, c});
+    }
+  // Facing +z (out of the face); u runs along -x for a left eye, which flips the winding.
+  const Vec3 n0 = (m.positions[m.triangles[0][1]] - m.positions[m.triangles[0][0]])
+                      .cross(m.positions[m.triangles[0][2]] - m.positions[m.triangles[0][0]]);
+  if (n0.z() < 0.0)
+    for (auto& t : m.triangles) std::swap(t[1], t[2]);
+  m.normals.assign(m.positions.size(), Vec3::Zero());
+  for (const auto& t : m.triangles) {
+    const Vec3 n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+    for (const int v : t) m.normals[v] += n;
+  }
+  for (auto& n : m.normals) n.normalize();
+  m.parts.assign(m.triangles.size(), MeshPart::skin);
+  return m;
+}
+
+TriangleMesh PeriocularSkin::caruncle_mesh() const {
+  TriangleMesh m;
+  if (!params_.caruncle) return m;
+  // In the fissure, 6 % of its length from the inner canthus, midway between the margins,
+  // its centre 0.4 mm outside the eye's surface: an ellipsoid of semi-axes 1.6 mm along the
+  // fissure, 1.1 mm across it and 0.8 mm radially.
+  const double phi_n = lids_->nasal_canthus_azimuth(), phi_t = lids_->temporal_canthus_azimuth();
+  const double phi = phi_n + 0.06 * (phi_t - phi_n);
+  const double theta = 0.5 * (lids_->margin_elevation(Lid::upper, phi) + lids_->margin_elevation(Lid::lower, phi));
+  const Vec3 radial = orbit_direction(phi, theta);
+  const Vec3 up(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
+  const Vec3 along = radial.cross(up);
+  const Vec3 centre = centre_ + (lids_->eye_extent_mm(radial) + 0.4) * radial;
+  constexpr int rings = 12, sectors = 24;
+  const double a = 1.6, b = 1.1, c = 0.8;
+  for (int i = 0; i <= rings; ++i) {
+    const double t = core::pi * i / rings;  // from the +radial pole
+    for (int j = 0; j < sectors; ++j) {
+      const double s = 2.0 * core::pi * j / sectors;
+      const Vec3 unit(std::sin(t) * std::cos(s), std::sin(t) * std::sin(s), std::cos(t));
+      m.positions.push_back(centre + a * unit.x() * along + b * unit.y() * up + c * unit.z() * radial);
+      // The ellipsoid's normal: the gradient of the implicit form.
+      m.normals.push_back((unit.x() / a * along + unit.y() / b * up + unit.z() / c * radial).normalized());
+    }
+  }
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < sectors; ++j) {
+      const int j1 = (j + 1) % sectors;
+      const int p = i * sectors + j, q = i * sectors + j1, r = (i + 1) * sectors + j, s = (i + 1) * sectors + j1;
+      if (i > 0) m.triangles.push_back({p, r, q});
+      if (i + 1 < rings) m.triangles.push_back({q, r, s});
+    }
+  // Outward: flip when the first triangle's normal points to the centre.
+  const auto& t0 = m.triangles.front();
+  const Vec3 n0 = (m.positions[t0[1]] - m.positions[t0[0]]).cross(m.positions[t0[2]] - m.positions[t0[0]]);
+  if (n0.dot(m.positions[t0[0]] - centre) < 0.0)
+    for (auto& t : m.triangles) std::swap(t[1], t[2]);
+  m.parts.assign(m.triangles.size(), MeshPart::skin);
+  return m;
+}
+
+}  // namespace eyeray::model
