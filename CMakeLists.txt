@@ -51,6 +51,7 @@ add_library(eyeray
   src/render/materials.cpp
   src/render/integrator.cpp
   src/pipeline/render_job.cpp
+  src/pipeline/sequence.cpp
 )
 target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(eyeray PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PNG::PNG embree TBB::tbb OpenEXR::OpenEXR)

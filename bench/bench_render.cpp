@@ -59,9 +59,9 @@ void BM_CoverageNearEye640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_CoverageNearEye640x480)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-eyeray::scene::Scene example_scene() {
+eyeray::scene::Scene example_scene(const char* name = "near-eye.json") {
   return eyeray::scene::build_scene(
-      eyeray::scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/near-eye.json"));
+      eyeray::scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/" + name));
 }
 
 void BM_RenderNearEyeExample640x480(benchmark::State& state) {
@@ -76,6 +76,32 @@ void BM_RenderNearEyeExample640x480(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 640 * 480 * state.range(0));  // camera samples
 }
 BENCHMARK(BM_RenderNearEyeExample640x480)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// The near-eye example with the whole face (lids, lashes, periocular skin, caruncle), at its
+// own settings (8 shading samples, 4 bounces) and the given samples per pixel.
+void BM_RenderNearEyeFaceExample640x480(benchmark::State& state) {
+  auto s = example_scene("near-eye-face.json");
+  s.render.samples_per_pixel = static_cast<int>(state.range(0));
+  const eyeray::render::RayTracer tracer(s.eye, s.leds, s.face);
+  const eyeray::render::Integrator integrator(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
+  for (auto _ : state) {
+    auto img = integrator.render();
+    benchmark::DoNotOptimize(img);
+  }
+  state.SetItemsProcessed(state.iterations() * 640 * 480 * state.range(0));
+}
+BENCHMARK(BM_RenderNearEyeFaceExample640x480)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// The whole ground truth of the face example (contours, glints, occlusion by lids, lashes and
+// skin, the visible pupil area, the lid margins and canthi).
+void BM_GroundTruthNearEyeFace(benchmark::State& state) {
+  const auto s = example_scene("near-eye-face.json");
+  for (auto _ : state) {
+    auto t = eyeray::scene::scene_ground_truth(s);
+    benchmark::DoNotOptimize(t);
+  }
+}
+BENCHMARK(BM_GroundTruthNearEyeFace)->Unit(benchmark::kMillisecond);
 
 // Embree's raw throughput on the example scene (eye and LEDs): one primary ray per pixel,
 // single thread.

@@ -17,10 +17,13 @@ for scene in examples/*.json; do
   end=$(date +%s%N)
   awk -v s="$scene" -v t=$((end - start)) -v n="$runs" 'BEGIN { printf "%-28s %8.2f ms per run (%d runs)\n", s, t / n / 1e6, n }'
 done
-# The main job: `eyeray render` of the default example (image, auxiliary images, truth).
-for spp in 16 64; do
-  start=$(date +%s%N)
-  "$bin" render examples/near-eye.json -o "$out/render" --spp "$spp" 2>/dev/null
-  end=$(date +%s%N)
-  awk -v t=$((end - start)) -v s="$spp" 'BEGIN { printf "render near-eye.json --spp %-3d %8.2f s (all outputs)\n", s, t / 1e9 }'
+# The main job: `eyeray render` of the default example (image, auxiliary images, truth), and
+# of the example with the whole face.
+for scene in near-eye.json near-eye-face.json; do
+  for spp in 16 64; do
+    start=$(date +%s%N)
+    "$bin" render "examples/$scene" -o "$out/render" --spp "$spp" 2>/dev/null
+    end=$(date +%s%N)
+    awk -v t=$((end - start)) -v s="$spp" -v n="$scene" 'BEGIN { printf "render %-18s --spp %-3d %8.2f s (all outputs)\n", n, s, t / 1e9 }'
+  done
 done

@@ -1,6 +1,9 @@
 // The eyeray program end to end (validate, truth to a file and to stdout, exit codes, no partial or temporary files left behind) and the atomic file writer it relies on.
 #include <gtest/gtest.h>
 
+#include "eyeray/pipeline/sequence.hpp"
+#include "eyeray/scene/scene.hpp"
+
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -127,6 +130,21 @@ TEST(Cli, ValidateAcceptsEveryExample) {
     EXPECT_TRUE(contains(r.out, e.path().string() + ": valid")) << describe(r);
   }
   EXPECT_GE(count, 4) << "examples not found under " << (kSource / "examples");
+  // The sequence examples, and every frame's scene (validated before rendering).
+  int sequences = 0;
+  for (const auto& e : fs::directory_iterator(kSource / "examples" / "sequences")) {
+    SCOPED_TRACE(e.path().string());
+    const auto spec = eyeray::pipeline::load_sequence_file(e.path());
+    EXPECT_TRUE(fs::exists(spec.scene_file));
+    for (int k = 0; k < spec.frames; ++k) {
+      auto document = eyeray::scene::read_json_file(spec.scene_file);
+      for (const auto& track : spec.tracks)
+        eyeray::scene::set_json_path(document, track.path, eyeray::pipeline::track_value(track, k), track.path);
+      EXPECT_NO_THROW(eyeray::scene::build_scene(eyeray::scene::parse_scene(document, spec.scene_file.parent_path())));
+    }
+    ++sequences;
+  }
+  EXPECT_GE(sequences, 1);
 }
 
 TEST(Cli, ValidateRefusesAnInvalidScene) {
@@ -497,6 +515,98 @@ TEST(CliRender, BadArgumentsAndScenesAreRefused) {
   EXPECT_EQ(r.exit_code, 2) << describe(r);
   EXPECT_TRUE(contains(r.err, "render.samples_per_pixel = -2: must be an integer in [1, 1048576]")) << r.err;
   EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+}  // namespace
+
+namespace {
+
+const char* kFaceScene = R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10],
+  "resolution_px": [80, 60], "focal_length_mm": 0.4, "pixel_pitch_um": 3},
+  "eye": {"pupil_radius_mm": 2.5},
+  "leds": [{"position_mm": [-14, 10, 36], "radius_mm": 0.5}],
+  "eyelids": {}, "face": {},
+  "render": {"samples_per_pixel": 2, "shading_samples_per_pixel": 1, "coverage_samples_per_axis": 1}})";
+
+TEST(CliSet, OverridesApplyBeforeTheSceneIsReadAndAreValidated) {
+  TempDir dir;
+  write_text(dir / "scene.json", kFaceScene);
+  const std::string scene = quote((dir / "scene.json").string());
+  const CliResult closed = run("truth " + scene + " --set eyelids.closedness=1");
+  ASSERT_EQ(closed.exit_code, 0) << describe(closed);
+  const json t = json::parse(closed.out);
+  EXPECT_EQ(t["eyelids"]["upper_openness"], 0.0);
+  EXPECT_EQ(t["pupil"]["valid_count"], 0);
+  EXPECT_EQ(t["pupil"]["area"]["visible_fraction"], 0.0);
+  // Array elements by index, JSON values, and the scene's own checks.
+  const CliResult moved = run("truth " + scene + " --set leds.0.position_mm=[-14,12,36] --set eye.gaze.horizontal_deg=5");
+  ASSERT_EQ(moved.exit_code, 0) << describe(moved);
+  EXPECT_EQ(json::parse(moved.out)["leds"][0]["position_mm"][1], 12.0);
+  const CliResult range = run("validate " + scene + " --set eyelids.closedness=2");
+  EXPECT_EQ(range.exit_code, 2);
+  EXPECT_TRUE(contains(range.err, "eyelids.closedness = 2: must be in [0.0, 1.0]")) << describe(range);
+  const CliResult unknown = run("validate " + scene + " --set eyelids.closednes=0.5");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_TRUE(contains(unknown.err, "eyelids.closednes: unknown key")) << describe(unknown);
+  const CliResult syntax = run("validate " + scene + " --set eyelids");
+  EXPECT_EQ(syntax.exit_code, 2);
+  EXPECT_TRUE(contains(syntax.err, "--set eyelids: expected key.path=value")) << describe(syntax);
+  const CliResult index = run("validate " + scene + " --set leds.3.radius_mm=1");
+  EXPECT_EQ(index.exit_code, 2);
+  EXPECT_TRUE(contains(index.err, "index 3 is beyond the array's 1 elements")) << describe(index);
+}
+
+// A blink as a sequence: each numbered frame is a complete render whose truth has the
+// interpolated closedness, and is bit for bit the render of the scene with that value set and
+// the frame's image index.
+TEST(CliSequence, RendersNumberedFramesOfKeyFramedFields) {
+  TempDir dir;
+  write_text(dir / "scene.json", kFaceScene);
+  write_text(dir / "blink.json", R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
+      "tracks": {"eyelids.closedness": [[0, 0.0], [2, 1.0]]}})");
+  const auto out = dir / "frames";
+  const CliResult r = run("sequence " + quote((dir / "blink.json").string()) + " -o " + quote(out.string()) + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  EXPECT_EQ(entries(out), (std::vector<std::string>{"frame_0000", "frame_0001", "frame_0002", "sequence.json"}));
+  const json listing = json::parse(read_text(out / "sequence.json"));
+  EXPECT_EQ(listing["frames"], 3);
+  EXPECT_EQ(listing["listing"][1]["values"]["eyelids.closedness"], 0.5);
+  const double openness[] = {1.0, 0.5, 0.0};
+  for (int k = 0; k < 3; ++k) {
+    const auto frame = out / ("frame_000" + std::to_string(k));
+    const json t = json::parse(read_text(frame / "truth.json"));
+    EXPECT_EQ(t["eyelids"]["upper_openness"], openness[k]);
+    EXPECT_EQ(json::parse(read_text(frame / "render.json"))["image_index"], k);
+  }
+  const CliResult single = run("render " + quote((dir / "scene.json").string()) + " -o " + quote((dir / "one").string()) +
+                               " --set eyelids.closedness=0.5 --set render.image_index=1 --threads 1");
+  ASSERT_EQ(single.exit_code, 0) << describe(single);
+  EXPECT_EQ(read_text(dir / "one" / "image16.png"), read_text(out / "frame_0001" / "image16.png"));
+  EXPECT_EQ(read_text(dir / "one" / "truth.json"), read_text(out / "frame_0001" / "truth.json"));
+  EXPECT_NE(read_text(out / "frame_0000" / "image16.png"), read_text(out / "frame_0001" / "image16.png"));
+}
+
+TEST(CliSequence, BadSequencesAreRefusedBeforeAnythingIsWritten) {
+  TempDir dir;
+  write_text(dir / "scene.json", kFaceScene);
+  auto refused = [&](const std::string& spec, const std::string& message) {
+    write_text(dir / "bad.json", spec);
+    const CliResult r = run("sequence " + quote((dir / "bad.json").string()) + " -o " + quote((dir / "out").string()));
+    EXPECT_EQ(r.exit_code, 2) << spec;
+    EXPECT_TRUE(contains(r.err, message)) << describe(r);
+    EXPECT_FALSE(fs::exists(dir / "out")) << spec;
+  };
+  refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3, "fps": 30})", "fps: unknown key");
+  refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
+      "tracks": {"eyelids.closedness": [[0, 0.0], [5, 1.0]]}})",
+          "tracks.eyelids.closedness[1] = [5,1.0]: the frame must be in [0, 2]");
+  refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
+      "tracks": {"eyelids.closedness": [[1, 0.0], [0, 1.0]]}})",
+          "tracks.eyelids.closedness[1] = [0,1.0]: frames must increase along the track");
+  refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
+      "tracks": {"eyelids.closedness": [[0, 0.0], [2, 3.0]]}})",
+          "frame_0001: eyelids.closedness = 1.5: must be in [0.0, 1.0]");
+  refused(R"({"scene": "scene.json"})", "schema: must be \"eyeray.sequence/1\"");
 }
 
 }  // namespace

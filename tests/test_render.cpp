@@ -558,6 +558,35 @@ TEST(Render, SkippedEmptyPixelsAreExact) {
   }
 }
 
+// With the face (lids, lashes, skin) and a black background, pixels that cannot see the eye or
+// an LED trace only their shading samples: bit-identical to tracing all of them.
+TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
+  auto s = make_scene(R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10], "resolution_px": [160, 120],
+        "focal_length_mm": 0.7, "pixel_pitch_um": 3, "f_number": 1.4},
+      "leds": [{"position_mm": [-14, 10, 36], "radius_mm": 0.5}, {"position_mm": [16, 8, 36], "radius_mm": 0.5}],
+      "eyelids": {"closedness": 0.2}, "face": {},
+      "render": {"samples_per_pixel": 16, "shading_samples_per_pixel": 4}})");
+  ASSERT_FALSE(s.face.hairs.empty());
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
+  const render::Integrator skipping(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
+  s.render.skip_empty_pixels = false;
+  const render::Integrator tracing(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
+  const auto a = skipping.render(), b = tracing.render();
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+  // Both kinds of pixel occur: some see the eye (their bundle meets its balls), some do not.
+  std::vector<render::BoundingSphere> balls;
+  for (const auto& b : tracer.specular_bounding_balls()) balls.push_back({b.centre, b.radius});
+  int face_only = 0;
+  const auto& in = s.camera.intrinsics();
+  for (int y = 0; y < in.height_px; ++y)
+    for (int x = 0; x < in.width_px; ++x)
+      face_only += render::pixel_bundle_misses(s.camera, render::PixelLensInverse(s.camera, x, y), true, balls);
+  std::cout << face_only << " of " << a.size() << " pixels see only the face\n";
+  EXPECT_GT(face_only, static_cast<int>(a.size() / 10));
+  EXPECT_LT(face_only, static_cast<int>(a.size() * 9 / 10));
+}
+
 // The bound itself against brute force: for pixels it declares empty, rays through a grid of
 // pixel and lens points (corners and edges included) miss every ball, computed here by
 // ray-sphere distances.

@@ -15,6 +15,7 @@
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/render_job.hpp"
+#include "eyeray/pipeline/sequence.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -62,6 +63,10 @@ int main(int argc, char** argv) {
 
   auto* validate_cmd = app.add_subcommand("validate", "check a scene file and report problems");
   validate_cmd->add_option("scene", scene_file, "scene file (JSON)")->required();
+  std::vector<std::string> overrides;
+  const char* set_help = "override a scene field before it is read: key.path=value (JSON value; repeatable)";
+  truth_cmd->add_option("--set", overrides, set_help);
+  validate_cmd->add_option("--set", overrides, set_help);
 
   std::string output_directory;
   std::optional<int> spp, threads;
@@ -76,11 +81,49 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1024));
   render_cmd->add_option("--seed", seed, "random seed (overrides render.seed)")
       ->check(CLI::Range(0LL, 2147483647LL));
+  render_cmd->add_option("--set", overrides, set_help);
+
+  std::string sequence_file;
+  auto* sequence_cmd = app.add_subcommand(
+      "sequence", "render the frames of a sequence (key-framed scene fields) into numbered directories");
+  sequence_cmd->add_option("spec", sequence_file, "sequence file (JSON, docs/sequences.md)")->required();
+  sequence_cmd->add_option("-o,--output", output_directory, "output directory")->required();
+  sequence_cmd->add_option("--spp", spp, "samples per pixel for every frame")->check(CLI::Range(1, 1 << 20));
+  sequence_cmd->add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::Range(1, 1024));
 
   CLI11_PARSE(app, argc, argv);
 
+  if (sequence_cmd->parsed()) {
+    try {
+      const auto spec = eyeray::pipeline::load_sequence_file(sequence_file);
+      const int thread_count = threads.value_or(tbb::info::default_concurrency());
+      tbb::global_control pool(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(thread_count));
+      eyeray::pipeline::SequenceOptions options;
+      options.output_directory = output_directory;
+      options.threads = thread_count;
+      options.samples_per_pixel = spp;
+      if (isatty(STDERR_FILENO)) {
+        auto bar = std::make_shared<ProgressBar>();
+        options.progress = [bar](int done, int total) { (*bar)(done, total); };
+      }
+      const auto start = std::chrono::steady_clock::now();
+      eyeray::pipeline::run_sequence(spec, options);
+      std::cerr << "eyeray: rendered " << spec.frames << " frames of " << sequence_file << " in "
+                << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s into "
+                << output_directory << "\n";
+      return 0;
+    } catch (const eyeray::core::ValidationError& e) {
+      std::cerr << "eyeray: " << sequence_file << ": invalid sequence:\n";
+      for (const auto& m : e.messages()) std::cerr << "  " << m << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "eyeray: error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+
   try {
-    auto description = eyeray::scene::load_scene_file(scene_file);
+    auto description = eyeray::scene::load_scene_file(scene_file, overrides);
     // Overrides go into the description before it is built: the seed also draws the lashes.
     if (render_cmd->parsed()) {
       if (spp) description.render.samples_per_pixel = *spp;

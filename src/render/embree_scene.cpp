@@ -221,10 +221,11 @@ struct RayTracer::Impl {
   std::vector<unsigned> mesh_geometry_ids;  // Embree id of each triangle mesh, in order
   std::vector<model::TriangleMesh> meshes;  // kept for the vertex normals and parts
   unsigned hair_geometry_id = RTC_INVALID_GEOMETRY_ID;
-  std::vector<RayTracer::Ball> balls;
+  std::vector<RayTracer::Ball> balls, specular_balls;
 };
 
 const std::vector<RayTracer::Ball>& RayTracer::bounding_balls() const { return impl_->balls; }
+const std::vector<RayTracer::Ball>& RayTracer::specular_bounding_balls() const { return impl_->specular_balls; }
 
 RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face)
     : impl_(std::make_unique<Impl>()) {
@@ -270,6 +271,7 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
   if (impl_->device == nullptr) throw std::runtime_error("Embree: cannot create a device");
   rtcSetDeviceErrorFunction(impl_->device, error_callback, &impl_->error);
   impl_->scene = rtcNewScene(impl_->device);
+
   RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
   rtcSetGeometryUserPrimitiveCount(geometry, static_cast<unsigned>(d.primitives.size()));
   rtcSetGeometryUserData(geometry, &impl_->data);
@@ -288,6 +290,7 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
   impl_->balls.push_back({eye.limbus_centre_world(),
                           std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
   for (const auto& led : leds) impl_->balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
+  impl_->specular_balls = impl_->balls;
   for (const auto& mesh : meshes) {
     if (mesh.positions.empty()) continue;
     Vec3 centroid = Vec3::Zero();

@@ -196,6 +196,7 @@ Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
       skin_(materials.skin_albedo, 1.0),
       hair_(materials.eyelash_albedo, 1.0) {
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
+  for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
 
 double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::Pcg32& rng) const {
@@ -362,8 +363,10 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     const SphereDirection s = sample_sphere_solid_angle(hit.point, led.position_world(), led.parameters().radius_mm, u);
     const double cos_o = s.direction.dot(n);
     if (cos_o <= 0.0) continue;
-    const auto blocker = tracer_.intersect(hit.point, s.direction);
-    if (!blocker || blocker->surface != Surface::led || blocker->led_index != static_cast<int>(j)) continue;
+    // Visible when nothing lies before the LED's sphere along the sampled direction (an
+    // any-hit query, cheaper than the nearest hit).
+    const auto t_led = core::first_sphere_hit(hit.point, s.direction, led.position_world(), led.parameters().radius_mm);
+    if (!t_led || tracer_.occluded(hit.point, s.direction, 1e-7, *t_led * (1.0 - 1e-9))) continue;
     const double emitted = led_radiance(led, -s.direction);
     // MIS with BSDF sampling, which can find the LED only when a bounce follows.
     const double bsdf_pdf = cosine_hemisphere_pdf(cos_o);
@@ -507,11 +510,18 @@ double Integrator::pixel(int x, int y) const {
   // The first `shading` samples shade diffuse surfaces, weighted spp / shading; every
   // sample follows the specular chain to the LEDs (glints, highlights, LEDs seen directly).
   const int shading = shading_samples();
+  // A pixel that can see neither the eye nor an LED sees only the diffuse face (skin and
+  // hair have no specular part) or a black background: its samples beyond the shading ones
+  // add exactly 0 (bit-identical to tracing them).
+  int samples = settings_.samples_per_pixel;
+  if (settings_.skip_empty_pixels && settings_.background_radiance == 0.0 &&
+      pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, specular_bounds_))
+    samples = shading;
   PixelCache cache;
   cache.cornea_sampling.resize(leds_.size());
   cache.led_irradiance.assign(leds_.size(), -1.0);
   double sum = 0.0;
-  for (int s = 0; s < settings_.samples_per_pixel; ++s) {
+  for (int s = 0; s < samples; ++s) {
     const auto index = static_cast<std::uint32_t>(s);
     const Vec2 u_pixel = pixel_set.at(index);
     const Vec2 u_lens = lens_set.at(index);

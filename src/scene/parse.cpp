@@ -399,6 +399,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   rs.shading_samples_per_pixel =
       r.integer("shading_samples_per_pixel", rs.shading_samples_per_pixel, 0, 1 << 20);
   rs.seed = static_cast<std::uint64_t>(r.integer("seed", 0, 0, 2147483647));
+  rs.image_index = static_cast<std::uint64_t>(r.integer("image_index", 0, 0, 2147483647));
   rs.max_bounces = r.integer("max_bounces", rs.max_bounces, 0, 64);
   rs.depth_of_field = r.boolean("depth_of_field", rs.depth_of_field);
   rs.background_radiance = r.number("background_radiance", rs.background_radiance, {0.0, 1e6});
@@ -522,7 +523,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   return scene;
 }
 
-SceneDescription load_scene_file(const std::filesystem::path& path) {
+Json read_json_file(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw core::ValidationError({path.string() + ": cannot open the file"});
   Json document;
@@ -551,6 +552,61 @@ SceneDescription load_scene_file(const std::filesystem::path& path) {
     // parse_error, and out_of_range for numbers beyond double's range (1e400).
     throw core::ValidationError({path.string() + ": not valid JSON: " + e.what()});
   }
+  return document;
+}
+
+void set_json_path(Json& document, const std::string& dotted_path, const Json& value, const std::string& origin) {
+  if (!document.is_object()) throw core::ValidationError({origin + ": the scene is not a JSON object"});
+  Json* node = &document;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = dotted_path.find('.', start);
+    const std::string key = dotted_path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (key.empty()) throw core::ValidationError({origin + ": \"" + dotted_path + "\" has an empty key"});
+    Json* next = nullptr;
+    if (node->is_array()) {
+      // An element of an array by its index.
+      if (key.find_first_not_of("0123456789") != std::string::npos || key.size() > 9)
+        throw core::ValidationError({origin + ": \"" + key + "\" must be an index into the array at \"" +
+                                     dotted_path.substr(0, start > 0 ? start - 1 : 0) + "\""});
+      const std::size_t index = std::stoul(key);
+      if (index >= node->size())
+        throw core::ValidationError({origin + ": index " + key + " is beyond the array's " +
+                                     std::to_string(node->size()) + " elements"});
+      next = &(*node)[index];
+    } else if (node->is_object() || node->is_null()) {
+      next = &(*node)[key];  // creates the key (a misspelt one is refused by the scene's parser)
+    } else {
+      throw core::ValidationError({origin + ": \"" + dotted_path.substr(0, start > 0 ? start - 1 : 0) +
+                                   "\" is not an object or array"});
+    }
+    if (dot == std::string::npos) {
+      *next = value;
+      return;
+    }
+    node = next;
+    start = dot + 1;
+  }
+}
+
+void apply_override(Json& document, const std::string& assignment) {
+  const std::string origin = "--set " + assignment;
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw core::ValidationError({origin + ": expected key.path=value (a JSON value; a bare word is a string)"});
+  const std::string path = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  Json value;
+  try {
+    value = Json::parse(text);
+  } catch (const Json::exception&) {
+    value = text;  // not JSON: a string
+  }
+  set_json_path(document, path, value, origin);
+}
+
+SceneDescription load_scene_file(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
+  Json document = read_json_file(path);
+  for (const auto& o : overrides) apply_override(document, o);
   return parse_scene(document, path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path());
 }
 

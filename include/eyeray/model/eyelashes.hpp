@@ -24,8 +24,8 @@ struct EyelashRow {
 };
 
 struct EyelashParameters {
-  EyelashRow upper{110, 9.0, 55.0, 25.0, 0.05};
-  EyelashRow lower{45, 5.5, 20.0, 10.0, 0.035};
+  EyelashRow upper{110, 9.0, 45.0, 5.0, 0.05};
+  EyelashRow lower{45, 5.5, 25.0, 0.0, 0.035};
   double length_spread = 0.15;       ///< relative standard deviation of the length
   double tip_fraction = 0.3;         ///< tip radius / root radius (the taper)
   double thickness_spread = 0.15;    ///< relative standard deviation of both radii

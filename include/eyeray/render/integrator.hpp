@@ -36,7 +36,9 @@ struct RenderSettings {
   double background_radiance = 0.0;      ///< constant environment, mW / (sr mm^2)
   int coverage_samples_per_axis = 8;     ///< for the label and coverage images
   /// Pixels whose whole bundle of camera rays misses the scene's bounding balls are set to
-  /// the background without tracing (exact: the same value the traced samples give). Off
+  /// the background without tracing; and with a black background, a pixel whose bundle
+  /// misses the eye and the LEDs (it sees only the diffuse face) traces only its shading
+  /// samples, since the others add exactly 0. Both exact: the same sum, bit for bit. Off
   /// only to test exactly that.
   bool skip_empty_pixels = true;
   /// Russian roulette (on faint branches, bounces and the pupil's faint MNEE). Off only to
@@ -137,6 +139,7 @@ class Integrator {
   MaterialParameters materials_;
   RenderSettings settings_;
   std::vector<BoundingSphere> bounds_;
+  std::vector<BoundingSphere> specular_bounds_;  ///< the eye's and the LEDs' balls
   IrisTexture iris_texture_;
   CoatedDiffuse sclera_;
   CoatedDiffuse skin_;

@@ -63,6 +63,9 @@ class RayTracer {
     double radius;
   };
   const std::vector<Ball>& bounding_balls() const;
+  /// The balls of the surfaces with a specular part or emission (the eye and the LEDs),
+  /// the first of bounding_balls(); the face (skin, hair) is purely diffuse.
+  const std::vector<Ball>& specular_bounding_balls() const;
 
   /// Whether any surface lies along origin + t dir with t in (t_min, t_max).
   bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30) const;

@@ -48,7 +48,17 @@ SceneDescription parse_scene(const Json& document,
                              const std::filesystem::path& base_directory = ".");
 /// Reads a file; a file that is not JSON is a ValidationError naming the file and position.
 /// Relative file names in it are relative to the file's directory.
-SceneDescription load_scene_file(const std::filesystem::path& path);
+/// `overrides`: assignments "key.path=value" applied to the document before it is parsed
+/// (the CLI's --set; docs/scene-format.md).
+SceneDescription load_scene_file(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
+
+/// Reads a JSON file, refusing repeated keys and deep nesting (ValidationError naming the file).
+Json read_json_file(const std::filesystem::path& path);
+/// Sets document[a][b]... = value for the path "a.b..." (array elements by index), creating
+/// missing object keys; `origin` names the assignment in messages.
+void set_json_path(Json& document, const std::string& dotted_path, const Json& value, const std::string& origin);
+/// Applies one "key.path=value" assignment; the value is JSON, or else a string.
+void apply_override(Json& document, const std::string& assignment);
 
 struct Scene {
   model::Camera camera;
