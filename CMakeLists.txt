@@ -19,6 +19,7 @@ find_package(PNG REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenEXR 3 REQUIRED)
+find_package(assimp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
@@ -43,6 +44,7 @@ add_library(eyeray
   src/io/truth_json.cpp
   src/io/png.cpp
   src/io/exr.cpp
+  src/io/mesh_file.cpp
   src/render/embree_scene.cpp
   src/render/coverage.cpp
   src/render/sampling.cpp
@@ -54,7 +56,7 @@ add_library(eyeray
   src/pipeline/sequence.cpp
 )
 target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(eyeray PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PNG::PNG embree TBB::tbb OpenEXR::OpenEXR)
+target_link_libraries(eyeray PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PNG::PNG embree TBB::tbb OpenEXR::OpenEXR assimp::assimp)
 target_compile_definitions(eyeray PUBLIC EYERAY_VERSION="${PROJECT_VERSION}")
 
 # ---- the command-line program -------------------------------------------------------------

@@ -9,6 +9,7 @@ packages=(
   libembree-dev libtbb-dev libopenexr-dev
   libgtest-dev libbenchmark-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-calib3d-dev
+  libassimp-dev
 )
 missing=()
 for p in "${packages[@]}"; do

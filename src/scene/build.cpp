@@ -39,6 +39,7 @@ Scene build_scene(const SceneDescription& d) {
   if (!(white > 0.0)) white = 1.0;
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
               d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, {}};
+  // The face's meshes: the lids first (indices 0 and 1), then the skin or the user's head.
   if (d.eyelids) {
     const model::Eyelids lids(*d.eyelids, scene.eye);
     scene.face.meshes.push_back(lids.mesh(model::Lid::upper));
@@ -128,6 +129,15 @@ Scene build_scene(const SceneDescription& d) {
         }
     problems.insert(problems.end(), skin_problems.begin(), skin_problems.end());
     if (!problems.empty()) throw core::ValidationError(problems);
+  }
+  if (d.head_mesh) {
+    // The mesh placed so that its eye centre falls on the eye's: p = c + R u (p_mesh - e).
+    model::TriangleMesh m = d.head_mesh->mesh;
+    const core::Mat3& R = d.head_mesh->rotation_world_from_mesh;
+    for (auto& p : m.positions)
+      p = scene.eye.eyeball_centre_world() + R * (d.head_mesh->unit_mm * (p - d.head_mesh->eye_centre));
+    for (auto& n : m.normals) n = R * n;
+    scene.face.meshes.push_back(std::move(m));
   }
   return scene;
 }

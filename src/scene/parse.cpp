@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/io/mesh_file.hpp"
 #include "eyeray/io/png.hpp"
 #include "eyeray/scene/scene.hpp"
 
@@ -393,6 +394,34 @@ model::PeriocularParameters parse_face(ObjectReader r) {
   return p;
 }
 
+std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::filesystem::path& base_directory) {
+  HeadMeshDescription h;
+  const auto file = r.optional_string("file");
+  h.unit_mm = r.number("unit_mm", h.unit_mm, {0.0, 1e6, true});
+  h.eye_centre = r.vec3("eye_centre", h.eye_centre);
+  const auto angles = r.optional_numbers("rotation_deg", 3, {-360.0, 360.0});
+  if (angles)
+    h.rotation_world_from_mesh = core::rotation_z(core::deg_to_rad((*angles)[2])) *
+                                 core::rotation_y(core::deg_to_rad((*angles)[1])) *
+                                 core::rotation_x(core::deg_to_rad((*angles)[0]));
+  bool ok = true;
+  if (!file) {
+    r.problems().add(r.path_of("file") + ": required (an OBJ, PLY, glTF or other mesh file, relative to the scene file)");
+    ok = false;
+  } else {
+    h.file = std::filesystem::path(*file).is_absolute() ? std::filesystem::path(*file) : base_directory / *file;
+    try {
+      h.mesh = io::read_mesh_file(h.file);
+    } catch (const std::exception& e) {
+      r.problems().add(r.path_of("file") + " = \"" + *file + "\": cannot be read as a mesh: " + e.what());
+      ok = false;
+    }
+  }
+  r.finish();
+  if (!ok) return std::nullopt;
+  return h;
+}
+
 void parse_render(ObjectReader r, const std::filesystem::path& base_directory, SceneDescription& scene) {
   render::RenderSettings& rs = scene.render;
   rs.samples_per_pixel = r.integer("samples_per_pixel", rs.samples_per_pixel, 1, 1 << 20);
@@ -484,6 +513,10 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   if (root.has("face")) {
     scene.face = parse_face(root.object("face"));
     if (!scene.eyelids) problems.add("face: needs eyelids (the skin is set around them); add an \"eyelids\" section");
+  }
+  if (root.has("head_mesh")) {
+    scene.head_mesh = parse_head_mesh(root.object("head_mesh"), base_directory);
+    if (root.has("face")) problems.add("head_mesh: give either face (the procedural skin) or head_mesh, not both");
   }
   root.finish();
 

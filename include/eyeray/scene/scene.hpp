@@ -22,6 +22,15 @@ namespace eyeray::scene {
 
 inline constexpr const char* scene_schema = "eyeray.scene/1";
 
+/// A user's head mesh, read when the scene is parsed (docs/face.md#a-users-head-mesh).
+struct HeadMeshDescription {
+  std::filesystem::path file;
+  double unit_mm = 1.0;                          ///< millimetres per mesh unit
+  core::Vec3 eye_centre = core::Vec3::Zero();    ///< the eye's rotation centre, mesh frame and units
+  core::Mat3 rotation_world_from_mesh = core::Mat3::Identity();
+  model::TriangleMesh mesh;                      ///< as read, mesh frame and units
+};
+
 struct SceneDescription {
   model::CameraParameters camera;
   bool focus_distance_auto = true;  ///< focus on the corneal apex, resolved when built
@@ -39,6 +48,8 @@ struct SceneDescription {
   std::optional<model::EyelashParameters> eyelashes;
   /// The periocular skin and the caruncle (docs/face.md); needs eyelids.
   std::optional<model::PeriocularParameters> face;
+  /// A user's head mesh instead of the procedural skin, placed so that its eye centre is the eye's.
+  std::optional<HeadMeshDescription> head_mesh;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every
