@@ -586,6 +586,15 @@ TEST(CliSequence, RendersNumberedFramesOfKeyFramedFields) {
   EXPECT_NE(read_text(out / "frame_0000" / "image16.png"), read_text(out / "frame_0001" / "image16.png"));
 }
 
+TEST(CliSequence, IntegerKeysGiveIntegersBetweenThem) {
+  eyeray::pipeline::SequenceTrack count{"eyelids.eyelashes.upper.count", {{0, json(0)}, {3, json(100)}}};
+  EXPECT_EQ(eyeray::pipeline::track_value(count, 1), json(33));  // 33.3 rounded
+  EXPECT_TRUE(eyeray::pipeline::track_value(count, 2).is_number_integer());
+  eyeray::pipeline::SequenceTrack gaze{"eye.gaze.target_mm", {{0, json::array({0.0, 0.0, 1000.0})}, {4, json::array({40.0, -20.0, 1000.0})}}};
+  EXPECT_EQ(eyeray::pipeline::track_value(gaze, 1), json::array({10.0, -5.0, 1000.0}));
+  EXPECT_EQ(eyeray::pipeline::track_value(gaze, 9), json::array({40.0, -20.0, 1000.0}));  // held after the last key
+}
+
 TEST(CliSequence, BadSequencesAreRefusedBeforeAnythingIsWritten) {
   TempDir dir;
   write_text(dir / "scene.json", kFaceScene);
@@ -607,6 +616,9 @@ TEST(CliSequence, BadSequencesAreRefusedBeforeAnythingIsWritten) {
       "tracks": {"eyelids.closedness": [[0, 0.0], [2, 3.0]]}})",
           "frame_0001: eyelids.closedness = 1.5: must be in [0.0, 1.0]");
   refused(R"({"scene": "scene.json"})", "schema: must be \"eyeray.sequence/1\"");
+  refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
+      "tracks": {"render.image_index": [[0, 5]]}})",
+          "tracks.render.image_index: the sequence sets render.image_index to the frame number itself");
 }
 
 }  // namespace

@@ -225,6 +225,25 @@ TEST(Eyelashes, BadLashParametersAreRefused) {
   EXPECT_TRUE(s.face.hairs.empty());
 }
 
+// Found in review: lashes turned back into the eye, or shorter than their taper, were
+// accepted (the truth ignores lashes inside the cornea; Embree drops such cones).
+TEST(Eyelashes, LashesIntoTheEyeOrStubbyLashesAreRefused) {
+  auto message = [](const std::string& lashes) {
+    try {
+      make(scene_json("[0, 5, 70]", R"(, "eyelashes": )" + lashes));
+    } catch (const eyeray::core::ValidationError& e) {
+      return e.messages().front();
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"({"upper": {"root_angle_deg": 80, "curl_deg": -90}})").find("a lash reaches into the eye"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"upper": {"length_mm": 0.5, "root_radius_mm": 0.2}, "tip_fraction": 0.05, "segments": 6})")
+                .find("a lash is shorter than its taper"),
+            std::string::npos);
+  EXPECT_EQ(message("{}"), "");
+}
+
 TEST(Eyelashes, CameraInsideALashIsRefused) {
   const auto probe = make(scene_json("[0, 5, 70]"));
   const Vec3 inside = probe.face.hairs[50].points[3];

@@ -480,7 +480,116 @@ TEST(Face, BadFaceParametersAreRefused) {
   EXPECT_EQ(messages(R"({"eyelids": {}, "face": {"junction_down_mm": 13}})"),
             std::vector<std::string>{"face.junction_down_mm = 13.0: the skin's blend (1.15 times it) must end within the "
                                      "lids' reach, 13.61955415 mm from the eye's axis (raise eyelids.extent_deg or lower it)"});
+  EXPECT_EQ(messages(R"({"head": {"rotation_deg": [0, 10, 0]}, "eye": {"position_mm": [1, 2, 3]}})"),
+            std::vector<std::string>{"eye.position_mm: with a head section the head places the eye; give "
+                                     "head.position_mm and head.eye_offset_mm instead"});
+  EXPECT_EQ(messages(R"({"head": {"pose": 1}})"),
+            std::vector<std::string>{"head.pose: unknown key (allowed here: eye_offset_mm, position_mm, rotation_deg)"});
+  // An LED on the nose's slope whose lowest point clears the skin but whose side does not
+  // (found in review: only the point straight below the centre was tested).
+  bool slope_refused = false;
+  for (const auto& m : messages(R"({"eyelids": {}, "face": {}, "leds": [{"position_mm": [19.5, 0, 17.5], "radius_mm": 3}]})"))
+    slope_refused |= m.find("the LED's sphere reaches behind the face's skin") != std::string::npos;
+  EXPECT_TRUE(slope_refused);
   const auto behind = messages(R"({"camera": {"position_mm": [0, 30, 5], "look_at_mm": [0, 0, 10]}, "eyelids": {}, "face": {}})");
   ASSERT_EQ(behind.size(), 1u);
   EXPECT_EQ(behind[0], "camera.position_mm = [0.0, 30.0, 5.0]: behind the face's skin (see face)");
+}
+
+// The skin changes nothing of the eye the lids leave in view, in the render itself: along
+// every pixel's centre ray, a pixel that shows the eye (sclera, iris, pupil, cornea) with the
+// lids alone shows the same with the periocular skin added (caruncle off). Found in review:
+// the skin once sank through the lid-eye gap and the anterior chamber (323 such pixels in the
+// near-eye view).
+TEST(Face, SkinLeavesTheRenderedEyeAsTheLidsShowIt) {
+  int compared = 0;
+  for (const std::string camera : {"[0, 5, 60]", "[8, -24, 36]", "[25, 0, 30]", "[-30, 6, 40]"})
+    for (const char* lids : {R"({"closedness": 0})", R"({"closedness": 0.5})"}) {
+      const std::string base = R"({"camera": {"position_mm": )" + camera + R"(, "look_at_mm": [0, 0, 10],
+          "focal_length_mm": 3, "pixel_pitch_um": 3, "resolution_px": [320, 240]},
+        "eye": {"pupil_radius_mm": 3, "gaze": {"target_mm": [100, 50, 1000]}},
+        "leds": [{"position_mm": [-14, -2, 38], "radius_mm": 0.5}],
+        "eyelids": )" + lids;
+      const auto without = make(base + "}");
+      const auto with = make(base + R"(, "face": {"caruncle": false}})");
+      const render::RayTracer a(without.eye, without.leds, without.face), b(with.eye, with.leds, with.face);
+      const double n = with.eye.geometry().cornea_refractive_index;
+      const auto& in = with.camera.intrinsics();
+      int mismatches = 0;
+      for (int y = 0; y < in.height_px; ++y)
+        for (int x = 0; x < in.width_px; ++x) {
+          const auto m = with.camera.pixel_to_normalized({double(x), double(y)});
+          if (!m) continue;
+          const Vec3 o = with.camera.position_world();
+          const Vec3 d = with.camera.direction_to_world(Vec3(m->x(), m->y(), 1.0)).normalized();
+          const auto la = render::trace_chain(a, n, o, d).label;
+          if (la != render::Label::sclera && la != render::Label::iris && la != render::Label::pupil &&
+              la != render::Label::cornea_other)
+            continue;
+          ++compared;
+          if (render::trace_chain(b, n, o, d).label != la) ++mismatches;
+        }
+      EXPECT_EQ(mismatches, 0) << camera << " " << lids;
+    }
+  EXPECT_GT(compared, 20000);
+}
+
+// The head's pose: turning and moving the whole scene (head, camera, LEDs, gaze target) by one
+// rigid motion changes nothing in the image. The pupil contour, the glints, the visible pupil
+// area, the lid margins and the canthi all land on the same pixels, and the Fick angles
+// (relative to the head) are the same. The motion is written out here, independent of the
+// scene's own head transform.
+TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
+  const Vec3 angles(10.0, 25.0, -8.0), shift(40.0, -15.0, 120.0);
+  const eyeray::core::Mat3 R = eyeray::core::rotation_z(eyeray::core::deg_to_rad(angles.z())) *
+                               eyeray::core::rotation_y(eyeray::core::deg_to_rad(angles.y())) *
+                               eyeray::core::rotation_x(eyeray::core::deg_to_rad(angles.x()));
+  auto json_vec = [](const Vec3& v) { return scene::Json::array({v.x(), v.y(), v.z()}).dump(); };  // full precision
+  auto build = [&](const eyeray::core::Mat3& r, const Vec3& t, const Vec3& head_angles) {
+    auto at = [&](const Vec3& p) { return json_vec(r * p + t); };
+    return make(R"({"head": {"position_mm": )" + json_vec(t) + R"(, "rotation_deg": )" + json_vec(head_angles) + R"(},
+      "camera": {"position_mm": )" + at({-23, -24, 36}) + R"(, "look_at_mm": )" + at({-31, 0, 10}) +
+                R"(, "up": )" + json_vec(r * Vec3(0, 1, 0)) + R"(, "focal_length_mm": 4, "pixel_pitch_um": 3},
+      "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": )" + at({50, 40, 1000}) + R"(}},
+      "leds": [{"position_mm": )" + at({-45, 10, 36}) + R"(, "radius_mm": 0.5, "aim_target_mm": )" + at({-31, 0, 10}) + R"(},
+               {"position_mm": )" + at({-15, 8, 36}) + R"(, "radius_mm": 0.5, "aim_target_mm": )" + at({-31, 0, 10}) + R"(}],
+      "eyelids": {"closedness": 0.3}, "face": {}})");
+  };
+  const auto a = build(eyeray::core::Mat3::Identity(), Vec3::Zero(), Vec3::Zero());
+  const auto b = build(R, shift, angles);
+  EXPECT_NEAR((b.eye.eyeball_centre_world() - (R * a.eye.eyeball_centre_world() + shift)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(a.eye.horizontal_deg(), b.eye.horizontal_deg(), 1e-7);
+  EXPECT_NEAR(a.eye.vertical_deg(), b.eye.vertical_deg(), 1e-7);
+  const auto ta = scene::scene_ground_truth(a), tb = scene::scene_ground_truth(b);
+  ASSERT_EQ(ta.pupil.points.size(), tb.pupil.points.size());
+  int visible = 0;
+  for (std::size_t i = 0; i < ta.pupil.points.size(); ++i) {
+    const auto &p = ta.pupil.points[i], &q = tb.pupil.points[i];
+    EXPECT_EQ(p.valid, q.valid) << i;
+    if (p.p_img && q.p_img) EXPECT_LT((*p.p_img - *q.p_img).norm(), 1e-6) << i;
+    visible += p.valid;
+  }
+  EXPECT_GT(visible, 10);
+  EXPECT_LT(visible, static_cast<int>(ta.pupil.points.size()));  // the lids hide some
+  for (std::size_t i = 0; i < ta.glints.size(); ++i) {
+    EXPECT_EQ(ta.glints[i].visible, tb.glints[i].visible);
+    EXPECT_LT((*ta.glints[i].p_img - *tb.glints[i].p_img).norm(), 1e-6);
+  }
+  EXPECT_NEAR(ta.pupil_area.visible_fraction, tb.pupil_area.visible_fraction, 1e-9);
+  ASSERT_TRUE(ta.eyelids && tb.eyelids);
+  int margins = 0;
+  for (const bool upper : {true, false}) {
+    const auto& ma = upper ? ta.eyelids->upper_margin : ta.eyelids->lower_margin;
+    const auto& mb = upper ? tb.eyelids->upper_margin : tb.eyelids->lower_margin;
+    for (std::size_t k = 0; k < ma.size(); ++k) {
+      EXPECT_EQ(ma[k].valid, mb[k].valid) << k;
+      if (ma[k].valid && mb[k].valid) {
+        EXPECT_LT((ma[k].p_img - mb[k].p_img).norm(), 1e-5) << k;
+        ++margins;
+      }
+    }
+  }
+  EXPECT_GT(margins, 60);
+  EXPECT_LT((*ta.eyelids->nasal_canthus.p_img - *tb.eyelids->nasal_canthus.p_img).norm(), 1e-6);
+  EXPECT_LT((*ta.eyelids->temporal_canthus.p_img - *tb.eyelids->temporal_canthus.p_img).norm(), 1e-6);
 }

@@ -127,6 +127,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
       {"vertical_deg", eye.vertical_deg()},
       {"torsion_deg", eye.torsion_deg()},
       {"rotation_world_from_eye", mat(eye.rotation_world_from_eye())},
+      {"rotation_world_from_head", mat(eye.rotation_world_from_head())},
       {"visual_axis_eye", vec(eye.visual_axis_eye())}};
   json leds = json::array();
   for (const auto& led : scene.leds) {

@@ -77,8 +77,10 @@ Eye Eye::build(const EyeParameters& params) {
   double h = deg_to_rad(params.gaze.horizontal_deg);
   double v = deg_to_rad(params.gaze.vertical_deg);
 
+  const Mat3& head = params.rotation_world_from_head;
   if (params.gaze.kind == GazeParameters::Kind::target) {
-    const Vec3 target = params.gaze.target_mm;
+    // Solved in the head frame (about the rotation centre), where the Fick angles live.
+    const Vec3 target = params.position_mm + head.transpose() * (params.gaze.target_mm - params.position_mm);
     if (params.gaze.aim_axis == GazeAxis::optical) {
       // The optical axis passes through the rotation centre: closed form.
       const Eigen::Vector2d a = direction_angles(target - params.position_mm);
@@ -134,7 +136,7 @@ Eye Eye::build(const EyeParameters& params) {
   eye.horizontal_deg_ = rad_to_deg(h);
   eye.vertical_deg_ = rad_to_deg(v);
   eye.torsion_deg_ = params.gaze.torsion_deg;
-  eye.rotation_world_from_eye_ = fick_rotation(h, v, torsion);
+  eye.rotation_world_from_eye_ = head * fick_rotation(h, v, torsion);
   return eye;
 }
 

@@ -60,7 +60,7 @@ double Eyelids::eye_extent_mm(const Vec3& d) const {
 }
 
 Vec3 Eyelids::margin_point_world(Lid lid, double phi) const {
-  const Vec3 d = orbit_direction(phi, margin_elevation(lid, phi));
+  const Vec3 d = direction_world(phi, margin_elevation(lid, phi));
   return eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm) * d;
 }
 
@@ -68,13 +68,14 @@ Eyelids::MarginPoint Eyelids::margin_tube(Lid lid, double phi, double psi) const
   const double bulge = lid == Lid::upper ? -1.0 : 1.0;
   const double t = params_.thickness_mm;
   const double theta_m = margin_elevation(lid, phi);
-  const double rho_m = eye_extent_mm(orbit_direction(phi, theta_m)) + params_.gap_mm;
+  const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + params_.gap_mm;
   const double theta = theta_m + bulge * 0.5 * t * std::sin(psi) / rho_m;
-  const Vec3 d = orbit_direction(phi, theta);
+  const Vec3 d = direction_world(phi, theta);
   MarginPoint m;
   m.point = eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm + 0.5 * t * (1.0 + std::cos(psi))) * d;
   m.radial = d;
-  m.up = Vec3(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
+  m.up = eye_->rotation_world_from_head() *
+         Vec3(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
   m.normal = (std::cos(psi) * m.radial + bulge * std::sin(psi) * m.up).normalized();
   return m;
 }
@@ -96,7 +97,7 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
     const double theta_m = margin_elevation(lid, phi);
     std::vector<Vec3> ring;
     auto at = [&](double theta, double offset) {
-      const Vec3 d = orbit_direction(phi, theta);
+      const Vec3 d = direction_world(phi, theta);
       return Vec3(c + (eye_extent_mm(d) + params_.gap_mm + offset) * d);
     };
     for (int j = 0; j < rows; ++j) {  // outer, far -> margin
@@ -107,7 +108,7 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
     // bulging along the elevation away from the lid, laid on the eye's own extent in each of
     // its directions so that it clears the eye like the surfaces (over the cornea's bulge
     // too): radial offset t/2 (1 + cos psi) above the inner surface, t/2 sin psi along it.
-    const double rho_m = eye_extent_mm(orbit_direction(phi, theta_m)) + params_.gap_mm;
+    const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + params_.gap_mm;
     for (int k = 1; k < tube; ++k) {
       const double psi = core::pi * k / tube;  // 0: outer, pi: inner
       const double theta = theta_m + bulge * 0.5 * t * std::sin(psi) / rho_m;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace eyeray::model {
 
@@ -22,15 +23,6 @@ PeriocularSkin::PeriocularSkin(const PeriocularParameters& params, const Eyelids
   nasal_sign_ = eye.parameters().side == EyeSide::right ? 1.0 : -1.0;
   centre_ = eye.eyeball_centre_world();
   shell_radius_mm_ = eye.geometry().eyeball_radius_mm + lids.parameters().gap_mm + lids.parameters().thickness_mm;
-}
-
-double PeriocularSkin::u_of(double x) const { return nasal_sign_ * (x - centre_.x()); }
-
-double PeriocularSkin::junction_radius(double x, double y) const {
-  const double u = u_of(x), v = y - centre_.y();
-  const double au = u >= 0.0 ? params_.junction_nasal_mm : params_.junction_temporal_mm;
-  const double av = v >= 0.0 ? params_.junction_up_mm : params_.junction_down_mm;
-  return std::hypot(u / au, v / av);
 }
 
 double PeriocularSkin::fissure_distance_mm(double u, double v) const {
@@ -79,11 +71,12 @@ double PeriocularSkin::depth(double u, double v) const {
   return (1.0 - w_lid) * deep + w_lid * ((1.0 - w_face) * (shell - 0.15) + w_face * raised);
 }
 
-std::optional<double> PeriocularSkin::depth_world(double x, double y) const {
-  const double u = u_of(x), v = y - centre_.y();
+bool PeriocularSkin::behind(const Vec3& p_world) const {
+  const Vec3 local = eye_->rotation_world_from_head().transpose() * (p_world - centre_);
+  const double u = nasal_sign_ * local.x(), v = local.y();
   const double h = params_.half_width_mm;
-  if (u < -h || u > std::max(h, params_.midline_mm + 10.0) || v < -h || v > h) return std::nullopt;
-  return centre_.z() + depth(u, v);
+  if (u < -h || u > std::max(h, params_.midline_mm + 10.0) || v < -h || v > h) return false;
+  return local.z() <= depth(u, v);
 }
 
 TriangleMesh PeriocularSkin::mesh() const {
@@ -96,25 +89,38 @@ TriangleMesh PeriocularSkin::mesh() const {
   for (int j = 0; j < nv; ++j)
     for (int i = 0; i < nu; ++i) {
       const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
-      m.positions.push_back(centre_ + Vec3(nasal_sign_ * u, v, depth(u, v)));
+      m.positions.push_back(centre_ + eye_->rotation_world_from_head() * Vec3(nasal_sign_ * u, v, depth(u, v)));
+    }
+  // Vertices within 1.5 mm of the open fissure (on the lid shell, beyond the margins) are
+  // left out with their triangles: there the skin would sink through the lid, the gap and the
+  // eye. The hole's rim lies 1.5 mm or more under the lids, inside their bodies (the skin
+  // there is 0.15 mm under the shell, the lids' thickness is more), so it never shows.
+  std::vector<char> keep(m.positions.size());
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nu; ++i) {
+      const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
+      keep[j * nu + i] = fissure_distance_mm(u, v) <= -1.5;
     }
   for (int j = 0; j + 1 < nv; ++j)
     for (int i = 0; i + 1 < nu; ++i) {
       const int a = j * nu + i, b = a + 1, c = a + nu, d = c + 1;
+      if (!(keep[a] && keep[b] && keep[c] && keep[d])) continue;
       m.triangles.push_back({a, b, d});
       m.triangles.push_back({a, d, c});
     }
-  // Facing +z (out of the face); u runs along -x for a left eye, which flips the winding.
+  // Facing the head's +z (out of the face); u runs along -x for a left eye, which flips the
+  // winding.
+  if (m.triangles.empty()) throw std::invalid_argument("PeriocularSkin::mesh: no skin outside the fissure");
   const Vec3 n0 = (m.positions[m.triangles[0][1]] - m.positions[m.triangles[0][0]])
                       .cross(m.positions[m.triangles[0][2]] - m.positions[m.triangles[0][0]]);
-  if (n0.z() < 0.0)
+  if (n0.dot(eye_->rotation_world_from_head().col(2)) < 0.0)
     for (auto& t : m.triangles) std::swap(t[1], t[2]);
   m.normals.assign(m.positions.size(), Vec3::Zero());
   for (const auto& t : m.triangles) {
     const Vec3 n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
     for (const int v : t) m.normals[v] += n;
   }
-  for (auto& n : m.normals) n.normalize();
+  for (auto& n : m.normals) n = n.norm() > 0.0 ? Vec3(n.normalized()) : Vec3::UnitZ();  // unused vertices: any unit
   m.parts.assign(m.triangles.size(), MeshPart::skin);
   return m;
 }
@@ -128,8 +134,9 @@ TriangleMesh PeriocularSkin::caruncle_mesh() const {
   const double phi_n = lids_->nasal_canthus_azimuth(), phi_t = lids_->temporal_canthus_azimuth();
   const double phi = phi_n + 0.06 * (phi_t - phi_n);
   const double theta = 0.5 * (lids_->margin_elevation(Lid::upper, phi) + lids_->margin_elevation(Lid::lower, phi));
-  const Vec3 radial = orbit_direction(phi, theta);
-  const Vec3 up(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
+  const Vec3 radial = lids_->direction_world(phi, theta);
+  const Vec3 up = eye_->rotation_world_from_head() *
+                  Vec3(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
   const Vec3 along = radial.cross(up);
   const Vec3 centre = centre_ + (lids_->eye_extent_mm(radial) + 0.4) * radial;
   constexpr int rings = 12, sectors = 24;

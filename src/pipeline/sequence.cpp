@@ -1,6 +1,7 @@
 // Sequences of frames from key-framed scene fields (see sequence.hpp).
 #include "eyeray/pipeline/sequence.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 #include "eyeray/core/errors.hpp"
@@ -49,6 +50,10 @@ SequenceSpec parse_sequence(const Json& document, const std::filesystem::path& b
     } else {
       for (const auto& [path, keys] : tracks->items()) {
         const std::string where = "tracks." + path;
+        if (path == "render.image_index") {
+          problems.add(where + ": the sequence sets render.image_index to the frame number itself");
+          continue;
+        }
         SequenceTrack track{path, {}};
         if (!keys.is_array() || keys.empty()) {
           problems.add(where + " = " + scene::show(keys) + ": must be a non-empty list of [frame, value] keys");
@@ -103,7 +108,12 @@ Json track_value(const SequenceTrack& track, int frame) {
   const auto& [f0, v0] = keys[i - 1];
   const auto& [f1, v1] = keys[i];
   const double w = static_cast<double>(frame - f0) / (f1 - f0);
-  auto lerp = [w](const Json& a, const Json& b) { return a.get<double>() + w * (b.get<double>() - a.get<double>()); };
+  // Integers stay integers (rounded), so that integer fields (a lash count) can be keyed.
+  auto lerp = [w](const Json& a, const Json& b) -> Json {
+    const double v = a.get<double>() + w * (b.get<double>() - a.get<double>());
+    if (a.is_number_integer() && b.is_number_integer()) return static_cast<long long>(std::llround(v));
+    return v;
+  };
   if (!v0.is_array()) return lerp(v0, v1);
   Json out = Json::array();
   for (std::size_t k = 0; k < v0.size(); ++k) out.push_back(lerp(v0[k], v1[k]));

@@ -8,6 +8,9 @@
 namespace eyeray::render {
 
 double fresnel_dielectric(double cos_i, double n_from, double n_to) {
+  // No interface, no reflection: exactly 0 (round-off would leave ~1e-16, and skin and hair,
+  // "coated" with index 1, must reflect nothing).
+  if (n_from == n_to) return 0.0;
   cos_i = std::clamp(cos_i, 0.0, 1.0);
   const double eta = n_from / n_to;
   const double sin_t2 = eta * eta * (1.0 - cos_i * cos_i);

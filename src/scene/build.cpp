@@ -54,15 +54,25 @@ Scene build_scene(const SceneDescription& d) {
       if (d.face->caruncle) scene.face.meshes.push_back(skin.caruncle_mesh());
       // The camera and the LEDs in front of the skin; the skin behind the open fissure (the
       // margins' inner points, where the eye shows, lie inside the socket).
-      auto behind_skin = [&](const core::Vec3& p) {
-        const auto z = skin.depth_world(p.x(), p.y());
-        return z && p.z() <= *z;
-      };
+      auto behind_skin = [&](const core::Vec3& p) { return skin.behind(p); };
       if (behind_skin(scene.camera.position_world()))
         skin_problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) +
                                 ": behind the face's skin (see face)");
+      // An LED's sphere: its centre and 26 points on it (the axes, the face and the corner
+      // diagonals), so that a sphere on the skin's slope is caught too.
+      auto sphere_behind = [&](const model::Led& led) {
+        if (behind_skin(led.position_world())) return true;
+        for (int a = -1; a <= 1; ++a)
+          for (int b = -1; b <= 1; ++b)
+            for (int c = -1; c <= 1; ++c) {
+              if (a == 0 && b == 0 && c == 0) continue;
+              const core::Vec3 dir = core::Vec3(a, b, c).normalized();
+              if (behind_skin(led.position_world() + led.parameters().radius_mm * dir)) return true;
+            }
+        return false;
+      };
       for (std::size_t i = 0; i < scene.leds.size(); ++i)
-        if (behind_skin(scene.leds[i].position_world() - scene.leds[i].parameters().radius_mm * core::Vec3::UnitZ()))
+        if (sphere_behind(scene.leds[i]))
           skin_problems.push_back("leds[" + std::to_string(i) + "].position_mm = " +
                                   show_vec3(scene.leds[i].position_world()) + ": the LED's sphere reaches behind the face's skin");
       // The skin's blend onto the face must end inside the lid shell's reach (where the lids'
@@ -112,6 +122,27 @@ Scene build_scene(const SceneDescription& d) {
         }
       }
     }
+    // Every lash outside the eye and its gap, and each of its segments longer than its taper
+    // (else Embree drops the cone between the end spheres, while the truth keeps it).
+    for (std::size_t k = 0; k < scene.face.hairs.size(); ++k) {
+      const auto& hair = scene.face.hairs[k];
+      bool inside = false, stubby = false;
+      for (std::size_t i = 0; i < hair.points.size(); ++i) {
+        const core::Vec3 to_point = hair.points[i] - scene.eye.eyeball_centre_world();
+        inside = inside || to_point.norm() - hair.radii_mm[i] < lids.eye_extent_mm(to_point.normalized()) + d.eyelids->gap_mm;
+        if (i + 1 < hair.points.size()) {
+          const core::Vec3 mid = 0.5 * (hair.points[i] + hair.points[i + 1]) - scene.eye.eyeball_centre_world();
+          inside = inside || mid.norm() - std::max(hair.radii_mm[i], hair.radii_mm[i + 1]) <
+                                 lids.eye_extent_mm(mid.normalized()) + d.eyelids->gap_mm;
+          stubby = stubby || (hair.points[i + 1] - hair.points[i]).norm() <= std::abs(hair.radii_mm[i + 1] - hair.radii_mm[i]);
+        }
+      }
+      if (inside || stubby) {
+        problems.push_back("eyelids.eyelashes: " + std::string(inside ? "a lash reaches into the eye" : "a lash is shorter than its taper") +
+                           " (lash " + std::to_string(k) + "); change root_angle_deg, curl_deg, length_mm or the radii");
+        break;
+      }
+    }
     // Nor inside or touching a lash.
     for (const auto& hair : scene.face.hairs) {
       if (model::hair_signed_distance(hair, scene.camera.position_world()) <= 0.0) {
@@ -131,9 +162,9 @@ Scene build_scene(const SceneDescription& d) {
     if (!problems.empty()) throw core::ValidationError(problems);
   }
   if (d.head_mesh) {
-    // The mesh placed so that its eye centre falls on the eye's: p = c + R u (p_mesh - e).
+    // The mesh placed so that its eye centre falls on the eye's: p = c + R_head R_mesh u (p_mesh - e).
     model::TriangleMesh m = d.head_mesh->mesh;
-    const core::Mat3& R = d.head_mesh->rotation_world_from_mesh;
+    const core::Mat3 R = scene.eye.rotation_world_from_head() * d.head_mesh->rotation_world_from_mesh;
     for (auto& p : m.positions)
       p = scene.eye.eyeball_centre_world() + R * (d.head_mesh->unit_mm * (p - d.head_mesh->eye_centre));
     for (auto& n : m.normals) n = R * n;

@@ -486,6 +486,29 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     problems.add("schema = \"" + *schema + "\": must be \"" + scene_schema + "\"");
   }
   scene.eye = parse_eye(root.object("eye"), scene.eye_preset);
+  if (root.has("head")) {
+    // The head's pose places and turns the eye: position = head + R offset.
+    ObjectReader h = root.object("head");
+    HeadPose pose;
+    pose.position_mm = h.vec3("position_mm", pose.position_mm);
+    if (const auto angles = h.optional_numbers("rotation_deg", 3, {-360.0, 360.0})) {
+      pose.rotation_deg = Vec3((*angles)[0], (*angles)[1], (*angles)[2]);
+      pose.rotation_world_from_head = core::rotation_z(core::deg_to_rad(pose.rotation_deg.z())) *
+                                      core::rotation_y(core::deg_to_rad(pose.rotation_deg.y())) *
+                                      core::rotation_x(core::deg_to_rad(pose.rotation_deg.x()));
+    }
+    // The right eye sits on the subject's right (-x of the head), the left eye on +x.
+    const double side = scene.eye.side == model::EyeSide::right ? -1.0 : 1.0;
+    pose.eye_offset_mm = h.vec3("eye_offset_mm", Vec3(side * 31.0, 0.0, 0.0));
+    h.finish();
+    const Json* eye_json = document.is_object() && document.contains("eye") ? &document["eye"] : nullptr;
+    if (eye_json && eye_json->is_object() && eye_json->contains("position_mm"))
+      problems.add("eye.position_mm: with a head section the head places the eye; give head.position_mm and "
+                   "head.eye_offset_mm instead");
+    scene.eye.position_mm = pose.position_mm + pose.rotation_world_from_head * pose.eye_offset_mm;
+    scene.eye.rotation_world_from_head = pose.rotation_world_from_head;
+    scene.head = pose;
+  }
   parse_camera(root.object("camera"), scene.eye.position_mm, scene);
   const auto leds = root.array("leds");
   for (std::size_t i = 0; i < leds.size(); ++i) {
@@ -507,6 +530,10 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   scene.truth.eyelid_margin_points = truth.integer("eyelid_margin_points", 64, 2, 100000);
   scene.truth.pupil_area_rings = truth.integer("pupil_area_rings", 48, 0, 4096, "an integer, 0 (off) or in [1, 4096]");
   scene.truth.pupil_area_sectors = truth.integer("pupil_area_sectors", 256, 3, 65536);
+  if (static_cast<long long>(scene.truth.pupil_area_rings) * scene.truth.pupil_area_sectors > 1000000)
+    problems.add(truth.path_of("pupil_area_rings") + " x pupil_area_sectors = " +
+                 std::to_string(static_cast<long long>(scene.truth.pupil_area_rings) * scene.truth.pupil_area_sectors) +
+                 ": must be at most 1000000 cells");
   truth.finish();
   parse_render(root.object("render"), base_directory, scene);
   if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye, scene);

@@ -286,7 +286,11 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
                            lids.margin_point_world(model::Lid::lower, phi_mid)).norm();
   out.nasal_canthus = projected(camera, lids.margin_point_world(model::Lid::upper, phi_n));
   out.temporal_canthus = projected(camera, lids.margin_point_world(model::Lid::upper, phi_t));
-  const model::MeshIndex index(face.meshes);
+  // The lid-or-eye decision with the lids alone (the face's first two meshes); the rest of
+  // the face (skin, caruncle) can only hide a margin point.
+  const std::size_t lid_count = std::min<std::size_t>(2, face.meshes.size());
+  const model::MeshIndex index(std::vector<model::TriangleMesh>(face.meshes.begin(), face.meshes.begin() + lid_count));
+  const model::MeshIndex others(std::vector<model::TriangleMesh>(face.meshes.begin() + lid_count, face.meshes.end()));
   const Vec3 c = eye.eyeball_centre_world();
   for (const model::Lid lid : {model::Lid::upper, model::Lid::lower}) {
     auto& margin = lid == model::Lid::upper ? out.upper_margin : out.lower_margin;
@@ -301,10 +305,10 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
       const double theta_m = lid == model::Lid::upper ? theta_u : theta_l;
       // On the lid: its outer skin 1.5 mm beyond the margin; in the fissure: the eye's
       // surface midway between the margins.
-      const double rho = lids.eye_extent_mm(model::orbit_direction(phi, theta_m)) + p.gap_mm + p.thickness_mm;
-      const Vec3 d_lid = model::orbit_direction(phi, theta_m + away * 1.5 / rho);
+      const double rho = lids.eye_extent_mm(lids.direction_world(phi, theta_m)) + p.gap_mm + p.thickness_mm;
+      const Vec3 d_lid = lids.direction_world(phi, theta_m + away * 1.5 / rho);
       const Vec3 on_lid = c + (lids.eye_extent_mm(d_lid) + p.gap_mm + p.thickness_mm) * d_lid;
-      const Vec3 d_eye = model::orbit_direction(phi, 0.5 * (theta_u + theta_l));
+      const Vec3 d_eye = lids.direction_world(phi, 0.5 * (theta_u + theta_l));
       const Vec3 on_eye = c + lids.eye_extent_mm(d_eye) * d_eye;
       const auto a = camera.project_world_point(on_lid), b = camera.project_world_point(on_eye);
       if (theta_u - theta_l > 1e-9 && a && b) {
@@ -319,7 +323,10 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
           }
           mp.p_img = *a + 0.5 * (lo + hi) * (*b - *a);
           meshes_first(camera, eye, index, *a + lo * (*b - *a), &mp.p_world);
-          mp.valid = hi - lo < 1e-9;
+          // Hidden by the rest of the face: it meets the segment from the camera first.
+          const Vec3 o = camera.position_world();
+          const bool hidden = !others.empty() && others.first_hit(o, mp.p_world - o, 1e-9, 1.0 - 1e-6) < 1.0 - 1e-6;
+          mp.valid = hi - lo < 1e-9 && !hidden;
         }
       }
       margin.push_back(mp);

@@ -4,7 +4,7 @@
 //
 // Eye frame: origin at the centre of rotation (= eyeball sphere centre), +z along the
 // optical axis out of the cornea, +y up, +x = y cross z. At Fick angles (0, 0, 0) the eye
-// frame is parallel to the world frame. Defaults after Le Grand's theoretical eye
+// frame is parallel to the head frame (the world frame unless the head is turned). Defaults after Le Grand's theoretical eye
 // (Le Grand & El Hage, "Physiological Optics", 1980); preset `boehme2008` after Böhme et al.,
 // "A software framework for simulating eye trackers", ETRA 2008 (et_simul).
 #pragma once
@@ -63,6 +63,10 @@ struct EyeParameters {
   double kappa_horizontal_deg = 5.0;   ///< visual axis nasal (+) of the optical axis
   double kappa_vertical_deg = 1.5;     ///< visual axis above (+) the optical axis
   GazeParameters gaze;
+  /// The head's orientation in the world. The Fick angles, the primary position (Fick 0, 0,
+  /// 0: the eye frame parallel to the head frame) and the orbit frame of the face are
+  /// relative to it; identity: the head frame is the world frame.
+  Mat3 rotation_world_from_head = Mat3::Identity();
 };
 
 /// Fick rotation (horizontal about the head's vertical axis, then vertical about the turned
@@ -88,6 +92,7 @@ class Eye {
   double vertical_deg() const { return vertical_deg_; }
   double torsion_deg() const { return torsion_deg_; }
   const Mat3& rotation_world_from_eye() const { return rotation_world_from_eye_; }
+  const Mat3& rotation_world_from_head() const { return params_.rotation_world_from_head; }
 
   Vec3 to_world(const Vec3& p_eye) const {
     return rotation_world_from_eye_ * p_eye + params_.position_mm;

@@ -4,7 +4,8 @@
 // triangle mesh (inner surface a gap off the eye, outer skin a lid thickness further out,
 // joined by a rounded margin) with smooth normals.
 //
-// Orbit frame: origin at the eye's rotation centre, axes parallel to the world (head) frame:
+// Orbit frame: origin at the eye's rotation centre, axes parallel to the head frame (the
+// world's, unless the head is turned):
 // +z forward out of the face, +y up, +x the subject's left. A direction is given by azimuth
 // phi (from +z towards +x) and elevation theta (towards +y). Default sizes after adult
 // anthropometry: palpebral fissure about 30 mm wide and 10 mm high, the outer canthus a few
@@ -20,6 +21,11 @@
 #include "eyeray/model/face_geometry.hpp"
 
 namespace eyeray::model {
+
+/// Direction of azimuth phi and elevation theta (orbit frame).
+inline core::Vec3 orbit_direction(double phi, double theta) {
+  return {std::sin(phi) * std::cos(theta), std::sin(theta), std::cos(phi) * std::cos(theta)};
+}
 
 struct EyelidParameters {
   double fissure_width_mm = 22.0;    ///< inner to outer canthus (chord on the lid shell)
@@ -49,9 +55,13 @@ class Eyelids {
   /// Elevation (rad) of a lid's margin at azimuth phi between the canthi; at the canthi both
   /// margins meet the canthal line.
   double margin_elevation(Lid lid, double phi) const;
-  /// Distance from the rotation centre, along the direction (unit, orbit frame), to the
+  /// Distance from the rotation centre, along the direction (unit, world frame), to the
   /// outside of the eye (eyeball sphere or cornea, whichever is farther).
   double eye_extent_mm(const core::Vec3& direction) const;
+  /// The orbit frame's direction (phi, theta) in the world: turned with the head.
+  core::Vec3 direction_world(double phi, double theta) const {
+    return eye_->rotation_world_from_head() * orbit_direction(phi, theta);
+  }
   /// The margin's point (on the lid's inner surface) at azimuth phi, world frame.
   core::Vec3 margin_point_world(Lid lid, double phi) const;
   /// A point of the rounded margin at azimuth phi, psi from 0 (where it meets the outer skin)
@@ -76,9 +86,5 @@ class Eyelids {
   double upper_open_rad_, lower_open_rad_, closure_rad_;
 };
 
-/// Direction of azimuth phi and elevation theta (orbit frame).
-inline core::Vec3 orbit_direction(double phi, double theta) {
-  return {std::sin(phi) * std::cos(theta), std::sin(theta), std::cos(phi) * std::cos(theta)};
-}
 
 }  // namespace eyeray::model

@@ -2,7 +2,7 @@
 // as one smooth height field in front of the eye, into which the eyelids are set, and the
 // caruncle in the inner canthus. Pure geometry.
 //
-// Frame: the orbit frame of eyelids.hpp (origin at the eye's rotation centre, the world's
+// Frame: the orbit frame of eyelids.hpp (origin at the eye's rotation centre, the head's
 // axes; +z out of the face, +y up). With u the horizontal coordinate towards the nose (+x for
 // a right eye, -x for a left one) and v = y, the skin is a height field z(u, v), made of three
 // surfaces blended smoothly:
@@ -49,18 +49,16 @@ class PeriocularSkin {
  public:
   PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye);
   const PeriocularParameters& parameters() const { return params_; }
-  /// Skin depth z (world, mm) at world (x, y); nullopt outside the height field's extent.
-  std::optional<double> depth_world(double x, double y) const;
-  /// The junction ellipse's radius at world (x, y): below 1 the skin lies under the lids.
-  double junction_radius(double x, double y) const;
+  /// Whether the world point lies behind the skin (within the height field's extent, on the
+  /// far side of it from the face's front).
+  bool behind(const core::Vec3& p_world) const;
   /// The height field as a triangle mesh (skin), normals towards +z.
   TriangleMesh mesh() const;
   /// The caruncle: a small ellipsoid in the inner canthus on the eye's surface (skin).
   TriangleMesh caruncle_mesh() const;
 
  private:
-  double u_of(double x) const;
-  double depth(double u, double v) const;  // relative to the eye centre
+  double depth(double u, double v) const;  // relative to the eye centre, head frame
   double fissure_distance_mm(double u, double v) const;
   PeriocularParameters params_;
   const Eyelids* lids_;

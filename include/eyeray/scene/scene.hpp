@@ -31,6 +31,14 @@ struct HeadMeshDescription {
   model::TriangleMesh mesh;                      ///< as read, mesh frame and units
 };
 
+/// The head's pose (scene section `head`): it places and turns the eye and the face.
+struct HeadPose {
+  core::Vec3 position_mm = core::Vec3::Zero();     ///< the head frame's origin in the world
+  core::Vec3 rotation_deg = core::Vec3::Zero();    ///< as given: R = Rz Ry Rx
+  core::Mat3 rotation_world_from_head = core::Mat3::Identity();
+  core::Vec3 eye_offset_mm = core::Vec3::Zero();   ///< the eye's rotation centre, head frame
+};
+
 struct SceneDescription {
   model::CameraParameters camera;
   bool focus_distance_auto = true;  ///< focus on the corneal apex, resolved when built
@@ -50,6 +58,8 @@ struct SceneDescription {
   std::optional<model::PeriocularParameters> face;
   /// A user's head mesh instead of the procedural skin, placed so that its eye centre is the eye's.
   std::optional<HeadMeshDescription> head_mesh;
+  /// The head's pose; absent: the head frame is the world frame, the eye at eye.position_mm.
+  std::optional<HeadPose> head;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every

@@ -113,7 +113,7 @@ struct PupilArea {
 /// eye), the counterpart of UnityEyes' interior-margin points.
 struct MarginPoint {
   double s = 0.0;               ///< along the fissure: -1 nasal canthus .. +1 temporal canthus
-  bool valid = false;           ///< false where the lids meet (closed), or no edge was found
+  bool valid = false;           ///< false where the lids meet (closed), no edge was found, or the rest of the face hides it
   Vec2 p_img = Vec2::Zero();    ///< pixel (distorted)
   Vec3 p_world = Vec3::Zero();  ///< where that pixel's ray grazes the lid
 };
@@ -164,7 +164,9 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
                                  const std::vector<model::Led>& leds, const Options& options,
                                  const model::Face& face = {}, const model::Eyelids* eyelids = nullptr);
 
-/// The lid margins and canthi in the image (see EyelidTruth).
+/// The lid margins and canthi in the image (see EyelidTruth). The face's first two meshes are
+/// the upper and lower lid (as scene::build_scene makes them); its other meshes (skin,
+/// caruncle, a head mesh) only hide margin points.
 EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& eye,
                                  const model::Eyelids& eyelids, const model::Face& face, int points_per_margin);
 
