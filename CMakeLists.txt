@@ -50,6 +50,7 @@ add_library(eyeray
   src/render/sampling.cpp
   src/render/cornea_lighting.cpp
   src/render/iris_texture.cpp
+  src/render/skin_detail.cpp
   src/render/materials.cpp
   src/render/integrator.cpp
   src/pipeline/render_job.cpp

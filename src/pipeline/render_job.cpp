@@ -155,6 +155,12 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
         {"pupil_albedo", scene.materials.pupil_albedo},
         {"skin_albedo", scene.materials.skin_albedo},
         {"eyelash_albedo", scene.materials.eyelash_albedo},
+        {"skin_detail",
+         {{"pore_depth_mm", scene.materials.skin_detail.pore_depth_mm},
+          {"pore_size_mm", scene.materials.skin_detail.pore_size_mm},
+          {"line_depth_mm", scene.materials.skin_detail.line_depth_mm},
+          {"line_spacing_mm", scene.materials.skin_detail.line_spacing_mm},
+          {"seed", scene.materials.skin_detail.seed}}},
         {"iris_texture", scene.materials.iris_texture},
         {"iris_texture_seed", scene.materials.iris_texture_seed}}},
       {"labels", [] {

@@ -194,7 +194,8 @@ Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
       iris_texture_(materials),
       sclera_(materials.sclera_albedo, materials.tear_film_index),
       skin_(materials.skin_albedo, 1.0),
-      hair_(materials.eyelash_albedo, 1.0) {
+      hair_(materials.eyelash_albedo, 1.0),
+      skin_detail_(materials.skin_detail, eye.rotation_world_from_head()) {
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
   for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
@@ -325,6 +326,8 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     if (side.dot(d) > 0.0) side = -side;
     offset_hit.point += 1e-4 * side;
     Vec3 shading = hit_in.normal;
+    // Skin's pores and fine lines bend the shading normal (a bump map).
+    if (hit_in.surface == Surface::skin) shading = skin_detail_.perturb(shading, hit_in.point);
     if (shading.dot(side) <= 0.0) shading = side;
     offset_hit.normal = shading;
     hit_ptr = &offset_hit;

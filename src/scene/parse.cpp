@@ -443,6 +443,16 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   mp.pupil_albedo = m.number("pupil_albedo", mp.pupil_albedo, {0.0, 1.0});
   mp.skin_albedo = m.number("skin_albedo", mp.skin_albedo, {0.0, 1.0});
   mp.eyelash_albedo = m.number("eyelash_albedo", mp.eyelash_albedo, {0.0, 1.0});
+  {
+    ObjectReader sd = m.object("skin_detail");
+    auto& d = mp.skin_detail;
+    d.pore_depth_mm = sd.number("pore_depth_mm", d.pore_depth_mm, {0.0, 0.1});
+    d.pore_size_mm = sd.number("pore_size_mm", d.pore_size_mm, {0.01, 10.0});
+    d.line_depth_mm = sd.number("line_depth_mm", d.line_depth_mm, {0.0, 0.1});
+    d.line_spacing_mm = sd.number("line_spacing_mm", d.line_spacing_mm, {0.05, 20.0});
+    d.seed = static_cast<std::uint64_t>(sd.integer("seed", static_cast<int>(d.seed), 0, 2147483647));
+    sd.finish();
+  }
   mp.iris_texture = m.choice("iris_texture", mp.iris_texture, {"light", "dark", "image"});
   mp.iris_texture_seed = static_cast<std::uint64_t>(m.integer("iris_texture_seed", 1, 0, 2147483647));
   const auto image = m.optional_string("iris_image");

@@ -18,6 +18,7 @@
 #include "eyeray/model/led.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/materials.hpp"
+#include "eyeray/render/skin_detail.hpp"
 #include "eyeray/render/ray_tracer.hpp"
 
 namespace eyeray::render {
@@ -144,6 +145,7 @@ class Integrator {
   CoatedDiffuse sclera_;
   CoatedDiffuse skin_;
   CoatedDiffuse hair_;
+  SkinDetail skin_detail_;
 };
 
 /// Per-pixel first-hit geometry along the pinhole ray through the pixel centre: depth (the

@@ -33,6 +33,7 @@
 
 #include "eyeray/core/math.hpp"
 #include "eyeray/render/iris_texture.hpp"
+#include "eyeray/render/skin_detail.hpp"
 
 namespace eyeray::render {
 
@@ -46,6 +47,7 @@ struct MaterialParameters {
   double pupil_albedo = 0.01;
   double skin_albedo = 0.55;  ///< the eyelids' skin, Lambertian (appearance parameter)
   double eyelash_albedo = 0.12;  ///< the lashes' hair, Lambertian (appearance parameter)
+  SkinDetailParameters skin_detail;  ///< pores and fine lines (bump map; depths 0: smooth skin)
   /// The iris texture: "light", "dark" (procedural, with texture_seed) or "image".
   std::string iris_texture = "light";
   std::uint64_t iris_texture_seed = 1;
