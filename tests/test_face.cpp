@@ -593,3 +593,32 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   EXPECT_LT((*ta.eyelids->nasal_canthus.p_img - *tb.eyelids->nasal_canthus.p_img).norm(), 1e-6);
   EXPECT_LT((*ta.eyelids->temporal_canthus.p_img - *tb.eyelids->temporal_canthus.p_img).norm(), 1e-6);
 }
+
+// No window through the face: from cameras close to the eye, rays aimed at points around the
+// eye (a 16 mm sphere about its centre, within 60 degrees of forward) meet a surface. Found by
+// looking at a render: cutting the skin over the fissure by its projection onto the lids'
+// outer shell opened windows beside the canthi (dozens of rays here). Known and left: beyond
+// the canthi the two rounded margins meet in a V-groove under the skin, and a ray grazing the
+// eye through the fissure's corner can run along that groove and out behind the face; at most
+// 2 rays of the 3721 per view do so (docs/face.md).
+TEST(Face, NoWindowThroughTheFaceAroundTheEye) {
+  int worst = 0;
+  for (const std::string camera : {"[8, -24, 36]", "[25, 0, 30]", "[-30, 6, 40]", "[0, 5, 60]", "[-20, -20, 30]"})
+    for (const char* lids : {R"({"closedness": 0})", R"({"closedness": 0.6})"}) {
+      const auto s = make(R"({"camera": {"position_mm": )" + camera + R"(, "look_at_mm": [0, 0, 10]},
+          "eye": {"gaze": {"target_mm": [100, 50, 1000]}}, "eyelids": )" + lids + R"(, "face": {}})");
+      const render::RayTracer tracer(s.eye, s.leds, s.face);
+      int misses = 0, rays = 0;
+      for (int i = -30; i <= 30; ++i)
+        for (int j = -30; j <= 30; ++j) {
+          const double phi = eyeray::core::deg_to_rad(2.0 * i), theta = eyeray::core::deg_to_rad(2.0 * j);
+          const Vec3 target = s.eye.eyeball_centre_world() + 16.0 * eyeray::model::orbit_direction(phi, theta);
+          const Vec3 o = s.camera.position_world();
+          ++rays;
+          if (!tracer.intersect(o, (target - o).normalized())) ++misses;
+        }
+      EXPECT_LE(misses, 2) << camera << " " << lids << " of " << rays;
+      worst = std::max(worst, misses);
+    }
+  std::cout << "at most " << worst << " of 3721 rays per view pass through the face\n";
+}

@@ -25,11 +25,14 @@ PeriocularSkin::PeriocularSkin(const PeriocularParameters& params, const Eyelids
   shell_radius_mm_ = eye.geometry().eyeball_radius_mm + lids.parameters().gap_mm + lids.parameters().thickness_mm;
 }
 
-double PeriocularSkin::fissure_distance_mm(double u, double v) const {
-  // Signed distance (mm, on the lid shell) into the open fissure: positive between the
-  // margins, negative under the lids; beyond the canthi, minus the distance to the nearer
-  // canthus.
-  const double R = shell_radius_mm_;
+double PeriocularSkin::fissure_distance_mm(double u, double v, double* opening_mm) const {
+  // Signed distance (mm, on the sphere of the margins: the lids' inner surface over the
+  // eyeball, where the margins and canthi lie) of the point below (u, v) into the open
+  // fissure: positive between the margins, negative under the lids; beyond the canthi, minus
+  // the distance to the nearer canthus. `opening_mm`: the fissure's height there (0 beyond
+  // the canthi).
+  const double R = eye_->geometry().eyeball_radius_mm + lids_->parameters().gap_mm;
+  if (opening_mm) *opening_mm = 0.0;
   const double x = nasal_sign_ * u;
   const double rho = std::hypot(x, v);
   if (rho >= R) return -R;
@@ -43,6 +46,7 @@ double PeriocularSkin::fissure_distance_mm(double u, double v) const {
     return -R * std::hypot(phi - phi_c, theta - theta_c);
   }
   const double up = lids_->margin_elevation(Lid::upper, phi), down = lids_->margin_elevation(Lid::lower, phi);
+  if (opening_mm) *opening_mm = R * (up - down);
   return R * std::min(theta - down, up - theta);
 }
 
@@ -65,10 +69,14 @@ double PeriocularSkin::depth(double u, double v) const {
   const double au = u >= 0.0 ? p.junction_nasal_mm : p.junction_temporal_mm;
   const double av = v >= 0.0 ? p.junction_up_mm : p.junction_down_mm;
   const double e = std::hypot(u / au, v / av);
-  const double w_face = smoothstep(1.0, 1.15, e);
-  const double w_lid = smoothstep(-0.5, -1.5, fissure_distance_mm(u, v));
-  const double deep = -5.0;
-  return (1.0 - w_lid) * deep + w_lid * ((1.0 - w_face) * (shell - 0.15) + w_face * raised);
+  // Near the hole over the fissure (see mesh()) the skin stays under the shell whatever the
+  // junction says, so that the hole's rim always lies inside the lids: the face's blend is
+  // held off until 2 mm beyond the rim (the rim itself being one grid cell wide).
+  double opening = 0.0;
+  const double into = fissure_distance_mm(u, v, &opening);
+  const double rim = (opening > 0.0 ? -1.5 : -0.5) - p.resolution_mm;
+  const double w_face = smoothstep(1.0, 1.15, e) * smoothstep(rim, rim - 2.0, into);
+  return (1.0 - w_face) * (shell - 0.15) + w_face * raised;
 }
 
 bool PeriocularSkin::behind(const Vec3& p_world) const {
@@ -91,15 +99,20 @@ TriangleMesh PeriocularSkin::mesh() const {
       const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
       m.positions.push_back(centre_ + eye_->rotation_world_from_head() * Vec3(nasal_sign_ * u, v, depth(u, v)));
     }
-  // Vertices within 1.5 mm of the open fissure (on the lid shell, beyond the margins) are
-  // left out with their triangles: there the skin would sink through the lid, the gap and the
-  // eye. The hole's rim lies 1.5 mm or more under the lids, inside their bodies (the skin
-  // there is 0.15 mm under the shell, the lids' thickness is more), so it never shows.
+  // Vertices over the open fissure and within 1.5 mm of it (on the sphere of the margins)
+  // are left out with their triangles: skin there would stand in front of the eye. Under the
+  // lids the skin lies 0.15 mm inside the shell, so the hole's rim lies inside the lids'
+  // bodies and does not show.
   std::vector<char> keep(m.positions.size());
   for (int j = 0; j < nv; ++j)
     for (int i = 0; i < nu; ++i) {
       const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
-      keep[j * nu + i] = fissure_distance_mm(u, v) <= -1.5;
+      double opening = 0.0;
+      const double into = fissure_distance_mm(u, v, &opening);
+      // Beyond the canthi (opening 0) the hole reaches only 0.5 mm: there the lids' margins
+      // meet, and a wider hole would reach the junction, where the skin rises out of the lid
+      // shell, and open a window onto the space between shell and skin.
+      keep[j * nu + i] = into <= (opening > 0.0 ? -1.5 : -0.5);
     }
   for (int j = 0; j + 1 < nv; ++j)
     for (int i = 0; i + 1 < nu; ++i) {

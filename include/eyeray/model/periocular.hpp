@@ -59,7 +59,7 @@ class PeriocularSkin {
 
  private:
   double depth(double u, double v) const;  // relative to the eye centre, head frame
-  double fissure_distance_mm(double u, double v) const;
+  double fissure_distance_mm(double u, double v, double* opening_mm = nullptr) const;
   PeriocularParameters params_;
   const Eyelids* lids_;
   const Eye* eye_;
