@@ -503,7 +503,7 @@ TEST(CliRender, BadArgumentsAndScenesAreRefused) {
   write_text(dir / "scene.json", kSmallScene);
   const std::string scene = quote((dir / "scene.json").string());
   const std::string out = quote((dir / "out").string());
-  for (const std::string& bad : {" --spp 0", " --threads 0", " --seed -3", " --spp x"}) {
+  for (const char* bad : {" --spp 0", " --threads 0", " --seed -3", " --spp x"}) {
     const CliResult r = run("render " + scene + " -o " + out + bad);
     EXPECT_NE(r.exit_code, 0) << bad << describe(r);
     EXPECT_FALSE(fs::exists(dir / "out")) << bad;

@@ -125,7 +125,6 @@ TEST(Eyelashes, LashesRootInTheMarginAndStayOutsideTheEye) {
   ASSERT_FALSE(lashes.empty());
   const auto& mesh_upper = s.face.meshes[0];
   const auto& mesh_lower = s.face.meshes[1];
-  const double eye_reach = s.eye.geometry().eyeball_radius_mm;
   for (const auto& lash : lashes) {
     const auto& mesh = lash.lid == model::Lid::upper ? mesh_upper : mesh_lower;
     // The root inside the lid (buried), the tip outside it; no point inside the eye's extent.
@@ -247,8 +246,7 @@ TEST(Eyelashes, LashesIntoTheEyeOrStubbyLashesAreRefused) {
 TEST(Eyelashes, CameraInsideALashIsRefused) {
   const auto probe = make(scene_json("[0, 5, 70]"));
   const Vec3 inside = probe.face.hairs[50].points[3];
-  const std::string camera = "[" + std::to_string(inside.x()) + ", " + std::to_string(inside.y()) + ", " +
-                             std::to_string(inside.z()) + "]";
+  const std::string camera = scene::Json::array({inside.x(), inside.y(), inside.z()}).dump();
   try {
     make(scene_json(camera));
     FAIL() << "a camera inside a lash was accepted";

@@ -566,7 +566,9 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   for (std::size_t i = 0; i < ta.pupil.points.size(); ++i) {
     const auto &p = ta.pupil.points[i], &q = tb.pupil.points[i];
     EXPECT_EQ(p.valid, q.valid) << i;
-    if (p.p_img && q.p_img) EXPECT_LT((*p.p_img - *q.p_img).norm(), 1e-6) << i;
+    if (p.p_img && q.p_img) {
+      EXPECT_LT((*p.p_img - *q.p_img).norm(), 1e-6) << i;
+    }
     visible += p.valid;
   }
   EXPECT_GT(visible, 10);

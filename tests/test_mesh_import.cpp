@@ -164,7 +164,9 @@ TEST(MeshImport, PlacedMeshOccludesExactlyWhatItCovers) {
     const auto m = s.camera.pixel_to_normalized(*p.p_img);
     const Vec3 d = s.camera.direction_to_world(Vec3(m->x(), m->y(), 1.0)).normalized();
     const auto chain = render::trace_chain(tracer, s.eye.geometry().cornea_refractive_index, c, d);
-    if (!p.unoccluded_by_face) EXPECT_EQ(chain.label, render::Label::skin) << p.angle_deg;
+    if (!p.unoccluded_by_face) {
+      EXPECT_EQ(chain.label, render::Label::skin) << p.angle_deg;
+    }
   }
 }
 

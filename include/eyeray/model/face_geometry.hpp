@@ -61,7 +61,7 @@ class MeshIndex {
     core::Vec3 a, b, c;
   };
   struct Node {
-    core::Vec3 lower, upper;
+    core::Vec3 lower = core::Vec3::Zero(), upper = core::Vec3::Zero();
     int first = 0, count = 0;  // a leaf's triangles; count 0: children at index+1 and `second`
     int second = 0;
   };
