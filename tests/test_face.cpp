@@ -484,7 +484,7 @@ TEST(Face, BadFaceParametersAreRefused) {
             std::vector<std::string>{"eye.position_mm: with a head section the head places the eye; give "
                                      "head.position_mm and head.eye_offset_mm instead"});
   EXPECT_EQ(messages(R"({"head": {"pose": 1}})"),
-            std::vector<std::string>{"head.pose: unknown key (allowed here: eye_offset_mm, position_mm, rotation_deg)"});
+            std::vector<std::string>{"head.pose: unknown key (allowed here: eye_offset_mm, eyes, position_mm, rotation_deg)"});
   // An LED on the nose's slope whose lowest point clears the skin but whose side does not
   // (found in review: only the point straight below the centre was tested).
   bool slope_refused = false;

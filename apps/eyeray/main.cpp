@@ -155,8 +155,10 @@ int main(int argc, char** argv) {
       return 0;
     }
     const auto truth = eyeray::scene::scene_ground_truth(scene);
+    std::optional<eyeray::truth::GroundTruth> second;
+    if (scene.second_eye) second = eyeray::scene::scene_ground_truth(scene, 1);
     const std::string text =
-        eyeray::io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n";
+        eyeray::io::truth_to_json(scene, description.eye_preset, truth, second ? &*second : nullptr).dump(2) + "\n";
     if (output_file.empty() || output_file == "-") {
       std::cout << text;
     } else {

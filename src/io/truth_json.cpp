@@ -81,7 +81,7 @@ json ellipse_to_json(const truth::Ellipse& e) {
 }
 
 json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
-                   const truth::GroundTruth& t) {
+                   const truth::GroundTruth& t, const truth::GroundTruth* second) {
   const auto& cam = scene.camera.parameters();
   const auto& in = cam.intrinsics;
   const auto& eye = scene.eye;
@@ -208,6 +208,17 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
                                                          : json(nullptr)}});
   }
   j["glints"] = glints;
+  j["second_eye"] = nullptr;
+  if (second && scene.second_eye) {
+    // The same sections, for the second eye.
+    scene::Scene other = scene;
+    other.eye = *scene.second_eye;
+    other.second_eye.reset();
+    const json k = truth_to_json(other, eye_preset, *second);
+    json part = json::object();
+    for (const char* key : {"eye", "eyelids", "points", "axes", "pupil", "iris", "limbus", "glints"}) part[key] = k[key];
+    j["second_eye"] = part;
+  }
   return j;
 }
 

@@ -83,13 +83,14 @@ bool PeriocularSkin::behind(const Vec3& p_world) const {
   const Vec3 local = eye_->rotation_world_from_head().transpose() * (p_world - centre_);
   const double u = nasal_sign_ * local.x(), v = local.y();
   const double h = params_.half_width_mm;
-  if (u < -h || u > std::max(h, params_.midline_mm + 10.0) || v < -h || v > h) return false;
+  const double u_max = params_.clip_at_midline ? params_.midline_mm : std::max(h, params_.midline_mm + 10.0);
+  if (u < -h || u > u_max || v < -h || v > h) return false;
   return local.z() <= depth(u, v);
 }
 
 TriangleMesh PeriocularSkin::mesh() const {
   const double h = params_.half_width_mm, step = params_.resolution_mm;
-  const double u_min = -h, u_max = std::max(h, params_.midline_mm + 10.0);
+  const double u_min = -h, u_max = params_.clip_at_midline ? params_.midline_mm : std::max(h, params_.midline_mm + 10.0);
   const int nu = std::max(2, static_cast<int>(std::ceil((u_max - u_min) / step)) + 1);
   const int nv = std::max(2, static_cast<int>(std::ceil(2.0 * h / step)) + 1);
   TriangleMesh m;

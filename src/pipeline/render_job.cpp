@@ -55,11 +55,8 @@ std::vector<std::uint16_t> quantise(std::span<const float> radiance, double whit
   return out;
 }
 
-std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int width, int height,
-                                       const truth::GroundTruth& truth) {
-  Canvas c{width, height, std::vector<std::uint8_t>(3 * gray8.size())};
-  for (std::size_t i = 0; i < gray8.size(); ++i)
-    c.rgb[3 * i] = c.rgb[3 * i + 1] = c.rgb[3 * i + 2] = static_cast<std::uint8_t>(gray8[i]);
+namespace {
+void draw_truth(Canvas& c, const truth::GroundTruth& truth) {
   if (truth.iris.ellipse) c.ellipse(truth.iris.ellipse->ellipse, 60, 110, 255);
   if (truth.pupil.ellipse) c.ellipse(truth.pupil.ellipse->ellipse, 0, 230, 0);
   for (const auto& p : truth.pupil.points)
@@ -72,6 +69,17 @@ std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int
       c.plot(g.p_img->x(), g.p_img->y() + d, 0, 230, 230);
     }
   }
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int width, int height,
+                                       const truth::GroundTruth& truth, const truth::GroundTruth* second) {
+  Canvas c{width, height, std::vector<std::uint8_t>(3 * gray8.size())};
+  for (std::size_t i = 0; i < gray8.size(); ++i)
+    c.rgb[3 * i] = c.rgb[3 * i + 1] = c.rgb[3 * i + 2] = static_cast<std::uint8_t>(gray8[i]);
+  draw_truth(c, truth);
+  if (second) draw_truth(c, *second);
   return c.rgb;
 }
 
@@ -92,12 +100,14 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
 
   const truth::GroundTruth truth =
       scene::scene_ground_truth(scene);
+  std::optional<truth::GroundTruth> second_truth;
+  if (scene.second_eye) second_truth = scene::scene_ground_truth(scene, 1);
   io::write_text_atomically(add("truth.json"),
-                            io::truth_to_json(scene, description.eye_preset, truth).dump(2) + "\n");
+                            io::truth_to_json(scene, description.eye_preset, truth, second_truth ? &*second_truth : nullptr).dump(2) + "\n");
 
-  const render::RayTracer tracer(scene.eye, scene.leds, scene.face);
-  const render::Integrator integrator(scene.camera, scene.eye, scene.leds, tracer, scene.materials,
-                                      scene.render);
+  const auto eyes = scene::scene_eyes(scene);
+  const render::RayTracer tracer(eyes, scene.leds, scene.face);
+  const render::Integrator integrator(scene.camera, eyes, scene.leds, tracer, scene.materials, scene.render);
   const auto t_radiance = Clock::now();
   const std::vector<float> radiance = integrator.render(options.progress);
   report.radiance_seconds = seconds_since(t_radiance);
@@ -126,7 +136,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   io::write_exr(add("normals.exr"), width, height,
                 {{"N.X", geometry.normal_x}, {"N.Y", geometry.normal_y}, {"N.Z", geometry.normal_z}});
 
-  io::write_png_rgb(add("overlay.png"), width, height, draw_overlay(dn8, width, height, truth));
+  io::write_png_rgb(add("overlay.png"), width, height, draw_overlay(dn8, width, height, truth, second_truth ? &*second_truth : nullptr));
   report.auxiliary_seconds = seconds_since(t_aux);
   report.total_seconds = seconds_since(t0);
 

@@ -39,6 +39,7 @@ struct Primitive {
   Vec3 centre;        // sphere centre, or the pupil centre for the iris plane
   double radius;      // sphere radius, or the iris radius
   int led_index = -1;
+  int eye = 0;        // which eye (for the eye's surfaces)
   Vec3 lower = Vec3::Zero(), upper = Vec3::Zero();  // its axis-aligned bounding box
 };
 
@@ -67,11 +68,15 @@ void cap_box(const Vec3& k, double r, const Vec3& a, double h, Vec3& lower, Vec3
 }
 
 /// Everything a callback needs, shared by all primitives.
-struct SceneData {
-  std::vector<Primitive> primitives;
+struct EyeData {
   Vec3 cornea_centre, eyeball_centre, optical_axis;
   double cornea_radius = 0.0, eyeball_radius = 0.0, limbus_z_rel_cornea = 0.0;
   double pupil_radius = 0.0;
+};
+
+struct SceneData {
+  std::vector<Primitive> primitives;
+  std::vector<EyeData> eyes;
   bool has_meshes = false;  // triangle or curve geometry besides the eye's user geometry
 };
 
@@ -99,6 +104,7 @@ void consider(QueryContext& ctx, double t, int primitive) {
 /// Tests one primitive: records its nearest valid hit in (t_min, t_best).
 void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
   const Primitive& prim = data.primitives[index];
+  const EyeData& eye = data.eyes[prim.eye];
   const Vec3& o = ctx.origin;
   const Vec3& d = ctx.dir;
   switch (prim.surface) {
@@ -112,10 +118,10 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
         if (prim.surface != Surface::led) {
           const Vec3 p = o + ti * d;
           if (prim.surface == Surface::cornea &&
-              (p - data.cornea_centre).dot(data.optical_axis) <= data.limbus_z_rel_cornea)
+              (p - eye.cornea_centre).dot(eye.optical_axis) <= eye.limbus_z_rel_cornea)
             continue;  // the part of the corneal sphere inside the eyeball is not a surface
           if (prim.surface == Surface::sclera &&
-              (p - data.cornea_centre).squaredNorm() <= data.cornea_radius * data.cornea_radius)
+              (p - eye.cornea_centre).squaredNorm() <= eye.cornea_radius * eye.cornea_radius)
             continue;  // the part of the eyeball sphere under the cornea is not a surface
         }
         consider(ctx, ti, index);
@@ -125,9 +131,9 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
     }
     case Surface::iris:
     case Surface::pupil: {
-      const double denom = d.dot(data.optical_axis);
+      const double denom = d.dot(eye.optical_axis);
       if (std::abs(denom) < 1e-300) return;
-      const double ti = (prim.centre - o).dot(data.optical_axis) / denom;
+      const double ti = (prim.centre - o).dot(eye.optical_axis) / denom;
       if (!(ti > ctx.t_min && ti < ctx.t_best)) return;
       if ((o + ti * d - prim.centre).squaredNorm() > prim.radius * prim.radius) return;
       consider(ctx, ti, index);
@@ -142,15 +148,17 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
 /// The hit record of the best primitive at distance t.
 SurfaceHit complete_hit(const SceneData& data, const QueryContext& ctx) {
   const Primitive& prim = data.primitives[ctx.best_primitive];
+  const EyeData& eye = data.eyes[prim.eye];
   SurfaceHit h;
   h.surface = prim.surface;
+  h.eye_index = prim.eye;
   h.t = ctx.t_best;
   h.point = ctx.origin + ctx.t_best * ctx.dir;
   h.led_index = prim.led_index;
   if (prim.surface == Surface::iris || prim.surface == Surface::pupil) {
     const double rho = (h.point - prim.centre).norm();
-    h.surface = rho < data.pupil_radius ? Surface::pupil : Surface::iris;
-    h.normal = data.optical_axis;
+    h.surface = rho < eye.pupil_radius ? Surface::pupil : Surface::iris;
+    h.normal = eye.optical_axis;
     h.iris_radius_mm = rho;
   } else {
     h.normal = (h.point - prim.centre) / prim.radius;
@@ -228,31 +236,43 @@ const std::vector<RayTracer::Ball>& RayTracer::bounding_balls() const { return i
 const std::vector<RayTracer::Ball>& RayTracer::specular_bounding_balls() const { return impl_->specular_balls; }
 
 RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face)
+    : RayTracer(std::vector<const model::Eye*>{&eye}, leds, face) {}
+
+RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vector<model::Led>& leds,
+                     const model::Face& face)
     : impl_(std::make_unique<Impl>()) {
+  if (eyes.empty()) throw std::invalid_argument("RayTracer: no eye");
   const std::vector<model::TriangleMesh>& meshes = face.meshes;
-  const auto& g = eye.geometry();
   SceneData& d = impl_->data;
-  d.cornea_centre = eye.cornea_centre_world();
-  d.eyeball_centre = eye.eyeball_centre_world();
-  d.optical_axis = eye.optical_axis_world();
-  d.cornea_radius = g.cornea_radius_mm;
-  d.eyeball_radius = g.eyeball_radius_mm;
-  d.limbus_z_rel_cornea = g.limbus_plane_z_mm() - g.cornea_centre_offset_mm;
-  d.pupil_radius = g.pupil_radius_mm;
-  d.primitives.push_back({Surface::cornea, d.cornea_centre, g.cornea_radius_mm});
-  d.primitives.push_back({Surface::sclera, d.eyeball_centre, g.eyeball_radius_mm});
-  d.primitives.push_back({Surface::iris, eye.pupil_centre_world(), g.iris_radius_mm});
+  for (std::size_t k = 0; k < eyes.size(); ++k) {
+    const model::Eye& eye = *eyes[k];
+    const auto& g = eye.geometry();
+    EyeData e;
+    e.cornea_centre = eye.cornea_centre_world();
+    e.eyeball_centre = eye.eyeball_centre_world();
+    e.optical_axis = eye.optical_axis_world();
+    e.cornea_radius = g.cornea_radius_mm;
+    e.eyeball_radius = g.eyeball_radius_mm;
+    e.limbus_z_rel_cornea = g.limbus_plane_z_mm() - g.cornea_centre_offset_mm;
+    e.pupil_radius = g.pupil_radius_mm;
+    d.eyes.push_back(e);
+    const int ki = static_cast<int>(k);
+    d.primitives.push_back({Surface::cornea, e.cornea_centre, g.cornea_radius_mm, -1, ki});
+    d.primitives.push_back({Surface::sclera, e.eyeball_centre, g.eyeball_radius_mm, -1, ki});
+    d.primitives.push_back({Surface::iris, eye.pupil_centre_world(), g.iris_radius_mm, -1, ki});
+  }
   for (std::size_t i = 0; i < leds.size(); ++i)
     d.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
                             static_cast<int>(i)});
   for (Primitive& p : d.primitives) {
+    const EyeData& e = d.eyes[p.eye];
     switch (p.surface) {
       case Surface::cornea:
-        cap_box(p.centre, p.radius, d.optical_axis, d.limbus_z_rel_cornea, p.lower, p.upper);
+        cap_box(p.centre, p.radius, e.optical_axis, e.limbus_z_rel_cornea, p.lower, p.upper);
         break;
       case Surface::iris:
       case Surface::pupil:
-        disc_box(p.centre, d.optical_axis, p.radius, p.lower, p.upper);
+        disc_box(p.centre, e.optical_axis, p.radius, p.lower, p.upper);
         break;
       case Surface::sclera:
       case Surface::led:
@@ -289,9 +309,12 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
   // the apex: sqrt(rho_l^2 + (z_apex - z_l)^2)), each LED's sphere and each mesh's ball
   // (around its vertices' centroid); 1e-6 mm of margin, and 1e-3 mm more for the meshes'
   // single-precision intersection.
-  impl_->balls.push_back({eye.eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});
-  impl_->balls.push_back({eye.limbus_centre_world(),
-                          std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
+  for (const model::Eye* eye : eyes) {
+    const auto& g = eye->geometry();
+    impl_->balls.push_back({eye->eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});
+    impl_->balls.push_back({eye->limbus_centre_world(),
+                            std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
+  }
   for (const auto& led : leds) impl_->balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
   impl_->specular_balls = impl_->balls;
   for (const auto& mesh : meshes) {

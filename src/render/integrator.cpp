@@ -63,6 +63,7 @@ constexpr int max_events = 64;  // a guard against endless internal reflection
 struct Integrator::PixelCache {
   std::vector<CorneaSamplingPoint> cornea_sampling;  // per LED, for first diffuse vertices
   std::vector<double> led_irradiance;  // per LED, MNEE at the pixel's first iris vertex (< 0: none yet)
+  int eye = -1;  // the eye whose iris the cache holds (the first one met); other eyes do without
 };
 
 struct Integrator::PathState {
@@ -185,8 +186,13 @@ CameraRay camera_ray_from_normalized(const model::Camera& camera, const Vec2& m,
 Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
                        const std::vector<model::Led>& leds, const RayTracer& tracer,
                        const MaterialParameters& materials, const RenderSettings& settings)
+    : Integrator(camera, std::vector<const model::Eye*>{&eye}, leds, tracer, materials, settings) {}
+
+Integrator::Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
+                       const std::vector<model::Led>& leds, const RayTracer& tracer,
+                       const MaterialParameters& materials, const RenderSettings& settings)
     : camera_(camera),
-      eye_(eye),
+      eyes_(eyes),
       leds_(leds),
       tracer_(tracer),
       materials_(materials),
@@ -195,13 +201,14 @@ Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
       sclera_(materials.sclera_albedo, materials.tear_film_index),
       skin_(materials.skin_albedo, 1.0),
       hair_(materials.eyelash_albedo, 1.0),
-      skin_detail_(materials.skin_detail, eye.rotation_world_from_head()) {
+      skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
   for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
 
 double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::Pcg32& rng) const {
-  const double n_eye = eye_.geometry().cornea_refractive_index;
+  // Every eye of a scene has the same geometry (one eye, or a head's two): its index.
+  const double n_eye = eyes_.front()->geometry().cornea_refractive_index;
   double radiance = 0.0;
   for (; st.events < max_events; ++st.events) {
     if (beta == 0.0) return radiance;
@@ -403,11 +410,12 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
     st.roulette_scale = st.shading_weight;
   }
   if (!roulette_faint(beta, roulette_on() * faint_throughput * st.roulette_scale, rng)) return 0.0;
-  const auto& g = eye_.geometry();
+  const model::Eye& eye = *eyes_[hit.eye_index];
+  const auto& g = eye.geometry();
   const Vec3& n = hit.normal;  // towards the cornea
   double albedo = materials_.pupil_albedo;
   if (hit.surface == Surface::iris) {
-    const Vec3 p_eye = eye_.to_eye(hit.point);
+    const Vec3 p_eye = eye.to_eye(hit.point);
     const double s = iris_texture_radius(hit.iris_radius_mm, g.pupil_radius_mm, g.iris_radius_mm);
     albedo = std::min(1.0, materials_.iris_albedo *
                                iris_texture_.relative_reflectance(s, std::atan2(p_eye.y(), p_eye.x())));
@@ -427,16 +435,19 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
   // a chance, so the estimate E_j / p_j stays unbiased where the cached values are 0),
   // which costs one MNEE connection instead of N at little extra variance, since the LEDs'
   // shares vary slowly across a pixel.
+  // The pixel's cache serves the first eye whose iris it meets.
+  if (st.cache && first_diffuse && st.cache->eye < 0) st.cache->eye = hit.eye_index;
+  const bool use_cache = st.cache && st.cache->eye == hit.eye_index;
   auto mnee = [&](std::size_t j) {
     const Vec2 u(rng.next_double(), rng.next_double());
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.
-    CorneaSamplingPoint* shared = first_diffuse && st.cache ? &st.cache->cornea_sampling[j] : nullptr;
-    return irradiance_through_cornea(eye_, leds_[j], static_cast<int>(j), tracer_, hit.point, n, u,
+    CorneaSamplingPoint* shared = first_diffuse && use_cache ? &st.cache->cornea_sampling[j] : nullptr;
+    return irradiance_through_cornea(eye, leds_[j], static_cast<int>(j), tracer_, hit.point, n, u,
                                      materials_.tear_film_index, shared);
   };
   const std::size_t led_count = leds_.size();
   if (direct_weight > 0.0 && led_count > 0) {
-    std::vector<double>* cached = first_diffuse && st.cache ? &st.cache->led_irradiance : nullptr;
+    std::vector<double>* cached = first_diffuse && use_cache ? &st.cache->led_irradiance : nullptr;
     double total = 0.0;
     if (cached && led_count > 1 && (*cached)[0] >= 0.0)
       for (const double e : *cached) total += e;

@@ -510,6 +510,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     // The right eye sits on the subject's right (-x of the head), the left eye on +x.
     const double side = scene.eye.side == model::EyeSide::right ? -1.0 : 1.0;
     pose.eye_offset_mm = h.vec3("eye_offset_mm", Vec3(side * 31.0, 0.0, 0.0));
+    pose.both_eyes = h.choice("eyes", "one", {"one", "both"}) == "both";
     h.finish();
     const Json* eye_json = document.is_object() && document.contains("eye") ? &document["eye"] : nullptr;
     if (eye_json && eye_json->is_object() && eye_json->contains("position_mm"))
@@ -518,6 +519,14 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     scene.eye.position_mm = pose.position_mm + pose.rotation_world_from_head * pose.eye_offset_mm;
     scene.eye.rotation_world_from_head = pose.rotation_world_from_head;
     scene.head = pose;
+    if (pose.both_eyes) {
+      // The other eye: mirrored across the head's midline (x = 0 of the head frame).
+      model::EyeParameters other = scene.eye;
+      other.side = scene.eye.side == model::EyeSide::right ? model::EyeSide::left : model::EyeSide::right;
+      const Vec3 mirrored(-pose.eye_offset_mm.x(), pose.eye_offset_mm.y(), pose.eye_offset_mm.z());
+      other.position_mm = pose.position_mm + pose.rotation_world_from_head * mirrored;
+      scene.second_eye = other;
+    }
   }
   parse_camera(root.object("camera"), scene.eye.position_mm, scene);
   const auto leds = root.array("leds");

@@ -226,7 +226,8 @@ namespace {
 
 /// The face with its meshes indexed, for many queries.
 struct IndexedFace {
-  explicit IndexedFace(const model::Face& f) : face(f), index(f.meshes) {
+  explicit IndexedFace(const model::Face& f, const std::vector<const model::Eye*>& others = {})
+      : face(f), index(f.meshes), other_eyes(others) {
     // A ball around each hair (its points' centroid, reaching every swept sphere).
     for (const auto& hair : f.hairs) {
       Vec3 c = Vec3::Zero();
@@ -238,8 +239,13 @@ struct IndexedFace {
   }
   const model::Face& face;
   model::MeshIndex index;
+  std::vector<const model::Eye*> other_eyes;
   std::vector<std::pair<Vec3, double>> hair_balls;
   bool segment_hits(const Vec3& a, const Vec3& b) const {
+    for (const model::Eye* e : other_eyes)
+      if (core::segment_enters_sphere(a, b, e->eyeball_centre_world(), e->geometry().eyeball_radius_mm) ||
+          core::segment_enters_sphere(a, b, e->cornea_centre_world(), e->geometry().cornea_radius_mm))
+        return true;
     if (index.first_hit(a, b - a, 1e-9, 1.0 - 1e-9) < 1.0 - 1e-9) return true;
     const Vec3 ab = b - a;
     const double len2 = ab.squaredNorm();
@@ -378,7 +384,8 @@ PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye,
 
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const model::Face& face, const model::Eyelids* eyelids) {
+                                 const model::Face& face, const model::Eyelids* eyelids,
+                                 const std::vector<const model::Eye*>& other_eyes) {
   const auto& g = eye.geometry();
   GroundTruth t;
   t.pupil = refracted_circle(camera, eye, g.pupil_radius_mm, options.pupil_contour_points);
@@ -410,10 +417,11 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
   for (std::size_t i = 0; i < leds.size(); ++i)
     t.glints.push_back(compute_glint(camera, eye, leds[i], static_cast<int>(i)));
 
-  if (!face.empty()) {
-    // Occlusion by the face: the light leaves the eye's surface towards the camera.
+  if (!face.empty() || !other_eyes.empty()) {
+    // Occlusion by the face (and any other eye): the light leaves the eye's surface towards
+    // the camera.
     const Vec3 camera_position = camera.position_world();
-    const IndexedFace indexed(face);
+    const IndexedFace indexed(face, other_eyes);
     auto occlude = [&](ContourPoint& p) {
       if (!p.path_found && p.through_cornea) return;
       p.unoccluded_by_face = !indexed.segment_hits(p.surface_world, camera_position);

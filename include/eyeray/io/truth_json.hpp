@@ -12,7 +12,9 @@ namespace eyeray::io {
 inline constexpr const char* truth_schema = "eyeray.truth/1";
 
 nlohmann::json ellipse_to_json(const truth::Ellipse& e);
+/// `second`: the second eye's truth of a head with two eyes, written under "second_eye"
+/// (its eye, eyelids, points, axes, pupil, iris, limbus and glints; null with one eye).
 nlohmann::json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
-                             const truth::GroundTruth& truth);
+                             const truth::GroundTruth& truth, const truth::GroundTruth* second = nullptr);
 
 }  // namespace eyeray::io

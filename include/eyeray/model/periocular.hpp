@@ -43,6 +43,9 @@ struct PeriocularParameters {
   double half_width_mm = 45.0;         ///< the height field spans +-half_width around the eye (and to the midline + 10 mm nasally)
   double resolution_mm = 0.6;          ///< grid spacing
   bool caruncle = true;
+  /// Set by the scene for a head with two eyes: each eye's skin ends at the midline, where
+  /// the other's begins (mirror images meet there without a seam).
+  bool clip_at_midline = false;
 };
 
 class PeriocularSkin {

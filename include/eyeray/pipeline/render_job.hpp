@@ -36,8 +36,10 @@ std::vector<std::uint16_t> quantise(std::span<const float> radiance, double whit
 
 /// The overlay: the 8-bit render as grey RGB with the truth drawn on it: the pupil ellipse
 /// (green), the valid pupil contour points (red), the iris ellipse (blue) and each visible
-/// glint (a cyan cross at its centre). Returns 3 bytes per pixel.
+/// glint (a cyan cross at its centre); of a second eye too, when given. Returns 3 bytes per
+/// pixel.
 std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int width, int height,
-                                       const truth::GroundTruth& truth);
+                                       const truth::GroundTruth& truth,
+                                       const truth::GroundTruth* second = nullptr);
 
 }  // namespace eyeray::pipeline

@@ -107,6 +107,10 @@ class Integrator {
  public:
   Integrator(const model::Camera& camera, const model::Eye& eye, const std::vector<model::Led>& leds,
              const RayTracer& tracer, const MaterialParameters& materials, const RenderSettings& settings);
+  /// Several eyes (as the tracer holds them, in the same order), of one geometry.
+  Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
+             const std::vector<model::Led>& leds, const RayTracer& tracer, const MaterialParameters& materials,
+             const RenderSettings& settings);
 
   /// One sample's estimate of the radiance (mW / (sr mm^2)) arriving along a camera ray.
   double radiance(const core::Vec3& origin, const core::Vec3& direction, core::Pcg32& rng) const;
@@ -134,7 +138,7 @@ class Integrator {
                     PathState state, core::Pcg32& rng) const;
 
   const model::Camera& camera_;
-  const model::Eye& eye_;
+  std::vector<const model::Eye*> eyes_;
   const std::vector<model::Led>& leds_;
   const RayTracer& tracer_;
   MaterialParameters materials_;

@@ -32,6 +32,7 @@ struct SurfaceHit {
   Vec3 point = Vec3::Zero();     ///< world, mm
   Vec3 normal = Vec3::Zero();    ///< outward geometric normal (for the iris: towards the cornea)
   int led_index = -1;            ///< for Surface::led
+  int eye_index = 0;             ///< for the eye's surfaces: which eye
   double iris_radius_mm = 0.0;   ///< distance from the pupil centre, for iris and pupil hits
   int mesh_index = -1;           ///< for Surface::skin: which mesh
   model::MeshPart mesh_part = model::MeshPart::skin;  ///< for Surface::skin: the triangle's part
@@ -50,6 +51,9 @@ class RayTracer {
   /// shading (the geometric normal decides the side); hairs (eyelashes) as Embree round
   /// linear curves, single precision too.
   RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face = {});
+  /// Several eyes (a head with two); hits on an eye's surfaces carry its index.
+  RayTracer(const std::vector<const model::Eye*>& eyes, const std::vector<model::Led>& leds,
+            const model::Face& face = {});
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;

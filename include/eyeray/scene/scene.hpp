@@ -37,6 +37,7 @@ struct HeadPose {
   core::Vec3 rotation_deg = core::Vec3::Zero();    ///< as given: R = Rz Ry Rx
   core::Mat3 rotation_world_from_head = core::Mat3::Identity();
   core::Vec3 eye_offset_mm = core::Vec3::Zero();   ///< the eye's rotation centre, head frame
+  bool both_eyes = false;                          ///< head.eyes = "both": the mirrored second eye too
 };
 
 struct SceneDescription {
@@ -60,6 +61,9 @@ struct SceneDescription {
   std::optional<HeadMeshDescription> head_mesh;
   /// The head's pose; absent: the head frame is the world frame, the eye at eye.position_mm.
   std::optional<HeadPose> head;
+  /// With head.eyes = "both": the other eye, mirrored across the head's midline (the same
+  /// geometry, kappa mirrored, the same gaze).
+  std::optional<model::EyeParameters> second_eye;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every
@@ -92,6 +96,8 @@ struct Scene {
   std::optional<model::EyelidParameters> eyelids;
   std::optional<model::EyelashParameters> eyelashes;
   std::optional<model::PeriocularParameters> periocular;
+  /// The second eye of a head with two (head.eyes = "both").
+  std::optional<model::Eye> second_eye;
   /// The face: the upper and lower lid's meshes, then the periocular skin and the caruncle
   /// when asked for, and the lashes.
   model::Face face;
@@ -102,7 +108,10 @@ struct Scene {
 Scene build_scene(const SceneDescription& description);
 
 /// The scene's ground truth: the eye, its glints and the face's occlusion, and with eyelids
-/// their margins and canthi.
-truth::GroundTruth scene_ground_truth(const Scene& scene);
+/// their margins and canthi. `eye_index` 1: the second eye's (with the first eye as one more
+/// occluder).
+truth::GroundTruth scene_ground_truth(const Scene& scene, int eye_index = 0);
+/// The scene's eyes in order (the first, and the second when there is one).
+std::vector<const model::Eye*> scene_eyes(const Scene& scene);
 
 }  // namespace eyeray::scene

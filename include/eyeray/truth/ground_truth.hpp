@@ -160,9 +160,12 @@ Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const mo
 /// (Moller & Trumbore 1997) and the convex segment-hair test of model/face_geometry,
 /// independent of the renderer's Embree queries.
 /// `eyelids`: the lids that made the face's meshes, for their margins and canthi.
+/// `other_eyes`: further eyes of the scene (a head's other eye), which hide like the face
+/// (their eyeball and corneal balls; flagged in unoccluded_by_face).
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
-                                 const model::Face& face = {}, const model::Eyelids* eyelids = nullptr);
+                                 const model::Face& face = {}, const model::Eyelids* eyelids = nullptr,
+                                 const std::vector<const model::Eye*>& other_eyes = {});
 
 /// The lid margins and canthi in the image (see EyelidTruth). The face's first two meshes are
 /// the upper and lower lid (as scene::build_scene makes them); its other meshes (skin,

@@ -1,0 +1,141 @@
+// A head with two eyes (head.eyes = "both"): the second eye is the mirror image of the first
+// across the head's midline; its truth equals that of a scene holding it alone (where the
+// first eye hides nothing of it); a camera on the midline sees the two pupils as mirror
+// images; the render's coverage of the second pupil lies on its analytic contour (Embree's
+// second set of eye primitives); the first eye hides the second in a side view, in the truth
+// and the render alike.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "coverage_iso.hpp"
+#include "eyeray/render/coverage.hpp"
+#include "eyeray/render/integrator.hpp"
+#include "eyeray/render/ray_tracer.hpp"
+#include "eyeray/scene/scene.hpp"
+#include "eyeray/truth/ground_truth.hpp"
+
+namespace {
+
+using eyeray::core::Vec2;
+using eyeray::core::Vec3;
+namespace render = eyeray::render;
+namespace scene = eyeray::scene;
+namespace truth = eyeray::truth;
+
+scene::Scene make(const std::string& json) { return scene::build_scene(scene::parse_scene(scene::Json::parse(json))); }
+
+const char* kHead = R"("head": {"position_mm": [0, 0, 0], "eyes": "both"},
+    "eye": {"pupil_radius_mm": 3, "gaze": {"target_mm": [0, 0, 600]}},
+    "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}, {"position_mm": [40, -60, 600], "radius_mm": 2.5}])";
+
+TEST(TwoEyes, SecondEyeIsTheMirrorImage) {
+  const auto s = make(std::string(R"({"camera": {"position_mm": [0, -60, 600], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 35, "pixel_pitch_um": 5}, )") + kHead + "}");
+  ASSERT_TRUE(s.second_eye.has_value());
+  EXPECT_EQ(s.eye.parameters().side, eyeray::model::EyeSide::right);
+  EXPECT_EQ(s.second_eye->parameters().side, eyeray::model::EyeSide::left);
+  EXPECT_NEAR((s.eye.eyeball_centre_world() - Vec3(-31, 0, 0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((s.second_eye->eyeball_centre_world() - Vec3(31, 0, 0)).norm(), 0.0, 1e-12);
+  // Vergence: both visual axes pass through the target; the Fick angles mirror.
+  EXPECT_NEAR(s.eye.horizontal_deg(), -s.second_eye->horizontal_deg(), 1e-9);
+  EXPECT_NEAR(s.eye.vertical_deg(), s.second_eye->vertical_deg(), 1e-9);
+  // Camera on the midline: the pupils' images mirror about the principal point's column.
+  const auto a = scene::scene_ground_truth(s, 0), b = scene::scene_ground_truth(s, 1);
+  ASSERT_TRUE(a.pupil.ellipse && b.pupil.ellipse);
+  const double cx = s.camera.intrinsics().cx_px;
+  EXPECT_NEAR(a.pupil.ellipse->ellipse.centre.x() - cx, -(b.pupil.ellipse->ellipse.centre.x() - cx), 1e-6);
+  EXPECT_NEAR(a.pupil.ellipse->ellipse.centre.y(), b.pupil.ellipse->ellipse.centre.y(), 1e-6);
+  EXPECT_NEAR(a.pupil.ellipse->ellipse.semi_major, b.pupil.ellipse->ellipse.semi_major, 1e-6);
+  for (std::size_t i = 0; i < a.glints.size(); ++i) {
+    // LED 0 is LED 1's mirror image.
+    const auto& ga = a.glints[i];
+    const auto& gb = b.glints[a.glints.size() - 1 - i];
+    EXPECT_NEAR(ga.p_img->x() - cx, -(gb.p_img->x() - cx), 1e-6);
+    EXPECT_NEAR(ga.p_img->y(), gb.p_img->y(), 1e-6);
+  }
+}
+
+// The second eye's truth against a scene holding that eye alone (a left eye at the same
+// place with the same gaze), from a frontal camera where the first eye hides nothing of it.
+TEST(TwoEyes, SecondEyesTruthEqualsTheEyeAlone) {
+  const std::string camera = R"("camera": {"position_mm": [10, -40, 500], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 35, "pixel_pitch_um": 5})";
+  const auto both = make("{" + camera + ", " + kHead + "}");
+  const auto alone = make("{" + camera + R"(, "eye": {"side": "left", "position_mm": [31, 0, 0], "pupil_radius_mm": 3,
+      "gaze": {"target_mm": [0, 0, 600]}},
+    "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}, {"position_mm": [40, -60, 600], "radius_mm": 2.5}]})");
+  const auto t2 = scene::scene_ground_truth(both, 1), t1 = scene::scene_ground_truth(alone);
+  ASSERT_EQ(t2.pupil.points.size(), t1.pupil.points.size());
+  for (std::size_t i = 0; i < t1.pupil.points.size(); ++i) {
+    EXPECT_EQ(t2.pupil.points[i].valid, t1.pupil.points[i].valid);
+    EXPECT_LT((*t2.pupil.points[i].p_img - *t1.pupil.points[i].p_img).norm(), 1e-9);
+  }
+  for (std::size_t i = 0; i < t1.glints.size(); ++i)
+    EXPECT_LT((*t2.glints[i].p_img - *t1.glints[i].p_img).norm(), 1e-9);
+}
+
+// Rendered coverage of the second pupil: its 0.5 iso-line lies on the second eye's analytic
+// contour (Embree's second set of eye primitives, the labels along the refracted ray).
+TEST(TwoEyes, SecondPupilCoverageLiesOnItsContour) {
+  const auto s = make(std::string(R"({"camera": {"position_mm": [20, -40, 300], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 35, "pixel_pitch_um": 5, "resolution_px": [1600, 600]}, )") + kHead + "}");
+  auto options = s.truth;
+  options.pupil_contour_points = 1024;
+  const auto t = truth::compute_ground_truth(s.camera, *s.second_eye, s.leds, options, s.face, nullptr, {&s.eye});
+  ASSERT_EQ(t.pupil.valid_count, 1024);
+  const auto& e = t.pupil.ellipse->ellipse;
+  const int half = static_cast<int>(std::ceil(e.semi_major)) + 4;
+  const render::PixelRegion region{static_cast<int>(e.centre.x()) - half, static_cast<int>(e.centre.y()) - half,
+                                   2 * half + 1, 2 * half + 1};
+  const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
+  const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 12);
+  const auto pts = eyeray::test_support::iso_points(cov, render::Label::pupil);
+  ASSERT_GT(pts.size(), 50u);
+  double worst = 0.0;
+  for (const auto& q : pts) {
+    double best = 1e30;
+    const auto& cp = t.pupil.points;
+    for (std::size_t i = 0; i < cp.size(); ++i) {
+      const Vec2 a = *cp[i].p_img, d = *cp[(i + 1) % cp.size()].p_img - a, w = Vec2(q.x, q.y) - a;
+      const double f = std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (w - f * d).norm());
+    }
+    worst = std::max(worst, best);
+  }
+  std::cout << pts.size() << " iso points of the second pupil, worst " << worst << " px from its contour\n";
+  EXPECT_LT(worst, 0.06);
+  // And the render of both eyes is deterministic and lights the second iris.
+  auto r = s.render;
+  r.samples_per_pixel = 4;
+  const render::Integrator integrator(s.camera, scene::scene_eyes(s), s.leds, tracer, s.materials, r);
+  const Vec2 iris_point = e.centre + Vec2(0.8 * e.semi_major + 0.2 * half, 0.0);
+  EXPECT_GT(integrator.pixel(static_cast<int>(iris_point.x()), static_cast<int>(iris_point.y())), 0.0);
+}
+
+// From the side, the first eye hides the second: the far eye's limbus (seen directly on its
+// surface) behind the near eyeball. The truth's flag (the other eye as an occluder) agrees
+// with Embree's first hit along each point's ray, and some points are hidden.
+TEST(TwoEyes, TheNearEyeHidesTheFarOneFromTheSide) {
+  const auto s = make(std::string(R"({"camera": {"position_mm": [-400, 0, 20], "look_at_mm": [31, 0, 8],
+      "focal_length_mm": 35, "pixel_pitch_um": 5}, )") + kHead + "}");
+  const auto t = scene::scene_ground_truth(s, 1);
+  const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
+  int hidden = 0, checked = 0;
+  for (const auto& p : t.limbus.points) {
+    if (!p.unoccluded || !p.p_img) continue;  // hidden by its own eye
+    const Vec3 o = s.camera.position_world();
+    const auto hit = tracer.intersect(o, (p.surface_world - o).normalized());
+    ASSERT_TRUE(hit.has_value());
+    const bool near_eye_first = hit->eye_index == 0 && hit->t < (p.surface_world - o).norm() - 1e-6;
+    EXPECT_EQ(near_eye_first, !p.unoccluded_by_face) << p.angle_deg;
+    hidden += !p.unoccluded_by_face;
+    ++checked;
+  }
+  std::cout << hidden << " of " << checked << " far limbus points hidden by the near eye\n";
+  EXPECT_GT(hidden, 3);
+  EXPECT_LT(hidden, checked);  // partly hidden: both cases occur
+}
+
+}  // namespace
