@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "coverage_iso.hpp"
+#include "eyeray/core/errors.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/ray_tracer.hpp"
@@ -136,6 +137,116 @@ TEST(TwoEyes, TheNearEyeHidesTheFarOneFromTheSide) {
   std::cout << hidden << " of " << checked << " far limbus points hidden by the near eye\n";
   EXPECT_GT(hidden, 3);
   EXPECT_LT(hidden, checked);  // partly hidden: both cases occur
+}
+
+}  // namespace
+
+namespace {
+
+// With lids and the face (found in review: nothing tested the second eye's face). The second
+// eye's lid margins and canthi equal those of that eye alone with its own face (the second
+// eye's lids are meshes 2 and 3); no background shows at the midline where the skins meet,
+// whatever the eyes' distance; from the side the near eye hides the far pupil's area and
+// margins as Embree sees it; a second eye on the wrong side or in an LED is refused.
+std::string head_with_face(const std::string& camera, const std::string& offset = "[-31, 0, 0]",
+                           const std::string& gaze = R"({"target_mm": [0, 0, 600]})") {
+  return R"({"camera": )" + camera + R"(, "head": {"position_mm": [0, 0, 0], "eyes": "both", "eye_offset_mm": )" +
+         offset + R"(}, "eye": {"pupil_radius_mm": 3, "gaze": )" + gaze + R"(},
+    "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}],
+    "eyelids": {"closedness": 0.2}, "face": {}})";
+}
+
+TEST(TwoEyes, SecondEyesMarginsEqualTheEyeAloneWithItsFace) {
+  const std::string camera = R"({"position_mm": [40, -30, 400], "look_at_mm": [31, 0, 10], "focal_length_mm": 35, "pixel_pitch_um": 5})";
+  const auto both = make(head_with_face(camera));
+  ASSERT_EQ(both.face.meshes.size(), 8u);  // 2 x (2 lids, skin, caruncle)
+  const auto alone = make(R"({"camera": )" + camera + R"(, "eye": {"side": "left", "position_mm": [31, 0, 0],
+      "pupil_radius_mm": 3, "gaze": {"target_mm": [0, 0, 600]}},
+    "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}], "eyelids": {"closedness": 0.2}, "face": {}})");
+  const auto t2 = scene::scene_ground_truth(both, 1), t1 = scene::scene_ground_truth(alone);
+  ASSERT_TRUE(t2.eyelids && t1.eyelids);
+  int compared = 0;
+  for (const bool upper : {true, false}) {
+    const auto& a = upper ? t2.eyelids->upper_margin : t2.eyelids->lower_margin;
+    const auto& b = upper ? t1.eyelids->upper_margin : t1.eyelids->lower_margin;
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      EXPECT_EQ(a[k].valid, b[k].valid) << k;
+      if (a[k].valid && b[k].valid) {
+        EXPECT_LT((a[k].p_img - b[k].p_img).norm(), 1e-6) << k;
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(compared, 60);
+  EXPECT_LT((*t2.eyelids->nasal_canthus.p_img - *t1.eyelids->nasal_canthus.p_img).norm(), 1e-9);
+  // The first eye's margins are its own: they differ from the second eye's.
+  const auto t0 = scene::scene_ground_truth(both, 0);
+  EXPECT_GT((*t0.eyelids->nasal_canthus.p_img - *t2.eyelids->nasal_canthus.p_img).norm(), 10.0);
+}
+
+TEST(TwoEyes, SkinsMeetAtTheMidlineWithoutAGap) {
+  for (const std::string offset : {"[-31, 0, 0]", "[-34, 0, 0]", "[-28, 0, 0]"}) {
+    const auto s = make(head_with_face(R"({"position_mm": [0, 0, 300], "look_at_mm": [0, 0, 10]})", offset));
+    const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
+    int misses = 0;
+    for (int i = -20; i <= 20; ++i)
+      for (int j = -20; j <= 20; ++j) {
+        const Vec3 target(0.25 * i, 1.0 * j, 15.0);
+        const Vec3 o = s.camera.position_world();
+        misses += !tracer.intersect(o, (target - o).normalized()).has_value();
+      }
+    EXPECT_EQ(misses, 0) << offset;
+  }
+}
+
+TEST(TwoEyes, NearEyeHidesTheFarPupilsAreaAndMargins) {
+  const auto s = make(head_with_face(R"({"position_mm": [-300, 0, 120], "look_at_mm": [31, 0, 8]})", "[-31, 0, 0]",
+                                     R"({"horizontal_deg": -60})"));
+  const auto t = scene::scene_ground_truth(s, 1);
+  // The area agrees with the contour: every contour point hidden means nothing visible.
+  int valid = 0;
+  for (const auto& p : t.pupil.points) valid += p.valid;
+  if (valid == 0) {
+    EXPECT_EQ(t.pupil_area.visible_fraction, 0.0);
+  }
+  EXPECT_LE(t.pupil_area.visible_fraction, static_cast<double>(valid) / t.pupil.points.size() + 0.1);
+  // Margins: a valid point's pixel ray meets nothing of the near eye before it.
+  const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
+  const Vec3 o = s.camera.position_world();
+  int checked = 0;
+  for (const auto* margin : {&t.eyelids->upper_margin, &t.eyelids->lower_margin})
+    for (const auto& m : *margin) {
+      if (!m.valid) continue;
+      const auto hit = tracer.intersect(o, (m.p_world - o).normalized());
+      ASSERT_TRUE(hit.has_value());
+      const bool near_eye_first = (hit->surface == render::Surface::sclera || hit->surface == render::Surface::cornea) &&
+                                  hit->eye_index == 0 && hit->t < (m.p_world - o).norm() - 1e-3;
+      EXPECT_FALSE(near_eye_first);
+      ++checked;
+    }
+  EXPECT_GT(checked, 20);
+  std::cout << valid << " far pupil points visible, area fraction " << t.pupil_area.visible_fraction << "; "
+            << checked << " far margin points valid\n";
+}
+
+TEST(TwoEyes, BadSecondEyesAreRefused) {
+  auto messages = [](const std::string& json) {
+    try {
+      make(json);
+    } catch (const eyeray::core::ValidationError& e) {
+      return e.messages();
+    }
+    return std::vector<std::string>{};
+  };
+  const auto wrong_side = messages(R"({"head": {"eyes": "both", "eye_offset_mm": [31, 0, 0]}})");
+  ASSERT_EQ(wrong_side.size(), 1u);
+  EXPECT_NE(wrong_side[0].find("head.eye_offset_mm = [31.0, 0.0, 0.0]: with two eyes the right eye's x must be below -"),
+            std::string::npos);
+  EXPECT_FALSE(messages(R"({"head": {"eyes": "both", "eye_offset_mm": [-5, 0, 0]}})").empty());
+  const auto led = messages(R"({"head": {"eyes": "both"}, "leds": [{"position_mm": [31, 0, 14], "radius_mm": 1}]})");
+  ASSERT_FALSE(led.empty());
+  EXPECT_NE(led[0].find("leds[0].position_mm = [31.0, 0.0, 14.0]: must be more than"), std::string::npos);
 }
 
 }  // namespace

@@ -149,7 +149,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
                     {"lower_openness", e.lower_openness},
                     {"fissure_width_mm", e.fissure_width_mm},
                     {"canthal_tilt_deg", e.canthal_tilt_deg},
-                    {"eyelash_count", scene.face.hairs.size()}};
+                    {"eyelash_count", scene.second_eye ? scene.first_eye_hairs : scene.face.hairs.size()}};
     if (t.eyelids) {
       const auto& lt = *t.eyelids;
       auto margin = [](const std::vector<truth::MarginPoint>& points) {
@@ -214,6 +214,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
     scene::Scene other = scene;
     other.eye = *scene.second_eye;
     other.second_eye.reset();
+    other.first_eye_hairs = scene.face.hairs.size() - scene.first_eye_hairs;
     const json k = truth_to_json(other, eye_preset, *second);
     json part = json::object();
     for (const char* key : {"eye", "eyelids", "points", "axes", "pupil", "iris", "limbus", "glints"}) part[key] = k[key];

@@ -169,7 +169,7 @@ Scene build_scene(const SceneDescription& d) {
   }
   if (!(white > 0.0)) white = 1.0;
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
-              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, {}, {}};
+              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, {}, 0, {}};
   if (d.second_eye) scene.second_eye = build_eye(*d.second_eye);
   // The face's meshes: the first eye's lids (indices 0 and 1), the second eye's lids (2, 3),
   // then the skins and caruncles, or the user's head.
@@ -183,6 +183,7 @@ Scene build_scene(const SceneDescription& d) {
     for (std::size_t k = 2; k < first.meshes.size(); ++k) scene.face.meshes.push_back(std::move(first.meshes[k]));
     for (std::size_t k = 2; k < second.meshes.size(); ++k) scene.face.meshes.push_back(std::move(second.meshes[k]));
     scene.face.hairs = std::move(first.hairs);
+    scene.first_eye_hairs = scene.face.hairs.size();
     for (auto& h : second.hairs) scene.face.hairs.push_back(std::move(h));
   }
   if (d.head_mesh) {

@@ -577,6 +577,27 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     if (scene.eye.gaze.kind == model::GazeParameters::Kind::target) {
       check_outside_eye("eye.gaze.target_mm", scene.eye.gaze.target_mm, scene.eye, problems, 10.0);
     }
+    if (scene.second_eye) {
+      // The second eye: the camera, the LEDs and the target outside it too; the eyes apart,
+      // each on its own side of the head.
+      const auto& other = *scene.second_eye;
+      check_outside_eye("camera.position_mm", scene.camera.position_mm, other, problems);
+      for (std::size_t i = 0; i < scene.leds.size(); ++i)
+        check_outside_eye("leds[" + std::to_string(i) + "].position_mm", scene.leds[i].position_mm, other, problems,
+                          scene.leds[i].radius_mm);
+      if (scene.eye.gaze.kind == model::GazeParameters::Kind::target)
+        check_outside_eye("eye.gaze.target_mm", scene.eye.gaze.target_mm, other, problems, 10.0);
+      const double x = scene.head->eye_offset_mm.x();
+      const double side = scene.eye.side == model::EyeSide::right ? -1.0 : 1.0;
+      const double reach = std::max(scene.eye.geometry.apex_z_mm(), scene.eye.geometry.eyeball_radius_mm) +
+                           (scene.eyelids ? scene.eyelids->gap_mm + scene.eyelids->thickness_mm : 0.0);
+      if (!(side * x > reach))
+        problems.add("head.eye_offset_mm = " + show_vec3(scene.head->eye_offset_mm) + ": with two eyes the " +
+                     (side < 0 ? std::string("right eye's x must be below -") : std::string("left eye's x must exceed ")) +
+                     num(reach) + " mm (each eye on its own side, the eyes apart)");
+      // Each eye's skin ends at the midline, half way between the eyes.
+      if (scene.face) scene.face->midline_mm = std::abs(x);
+    }
     // C4: the camera outside every LED's sphere; C5: no two LED spheres overlap.
     for (std::size_t i = 0; i < scene.leds.size(); ++i) {
       const auto& led = scene.leds[i];

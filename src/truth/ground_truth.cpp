@@ -281,7 +281,8 @@ std::optional<bool> meshes_first(const model::Camera& camera, const model::Eye& 
 }  // namespace
 
 EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& eye,
-                                 const model::Eyelids& lids, const model::Face& face, int n) {
+                                 const model::Eyelids& lids, const model::Face& face, int n,
+                                 const std::vector<const model::Eye*>& other_eyes) {
   EyelidTruth out;
   const auto& p = lids.parameters();
   out.upper_openness = p.upper_openness;
@@ -296,7 +297,8 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
   // the face (skin, caruncle) can only hide a margin point.
   const std::size_t lid_count = std::min<std::size_t>(2, face.meshes.size());
   const model::MeshIndex index(std::vector<model::TriangleMesh>(face.meshes.begin(), face.meshes.begin() + lid_count));
-  const model::MeshIndex others(std::vector<model::TriangleMesh>(face.meshes.begin() + lid_count, face.meshes.end()));
+  const model::Face rest{std::vector<model::TriangleMesh>(face.meshes.begin() + lid_count, face.meshes.end()), {}};
+  const IndexedFace others(rest, other_eyes);
   const Vec3 c = eye.eyeball_centre_world();
   for (const model::Lid lid : {model::Lid::upper, model::Lid::lower}) {
     auto& margin = lid == model::Lid::upper ? out.upper_margin : out.lower_margin;
@@ -331,7 +333,7 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
           meshes_first(camera, eye, index, *a + lo * (*b - *a), &mp.p_world);
           // Hidden by the rest of the face: it meets the segment from the camera first.
           const Vec3 o = camera.position_world();
-          const bool hidden = !others.empty() && others.first_hit(o, mp.p_world - o, 1e-9, 1.0 - 1e-6) < 1.0 - 1e-6;
+          const bool hidden = others.segment_hits(o, o + (1.0 - 1e-6) * (mp.p_world - o));
           mp.valid = hi - lo < 1e-9 && !hidden;
         }
       }
@@ -342,10 +344,10 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
 }
 
 PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
-                             int rings, int sectors) {
+                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes) {
   PupilArea out;
   if (rings < 1 || sectors < 3) return out;
-  const IndexedFace indexed(face);
+  const IndexedFace indexed(face, other_eyes);
   const auto& g = eye.geometry();
   const double z = g.iris_plane_z_mm();
   // Images of the grid's corners: ring i at radius R i / rings, sector j at angle 2 pi j / sectors.
@@ -375,7 +377,7 @@ PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye,
           image_through_cornea(camera, eye, eye.circle_point_eye(r, z, 2.0 * core::pi * (j + 0.5) / sectors));
       ++out.cells_used;
       out.area_px2 += area;
-      if (centre.valid && (face.empty() || !indexed.segment_hits(centre.surface_world, camera.position_world())))
+      if (centre.valid && !indexed.segment_hits(centre.surface_world, camera.position_world()))
         out.visible_area_px2 += area;
     }
   out.visible_fraction = out.area_px2 > 0.0 ? out.visible_area_px2 / out.area_px2 : 0.0;
@@ -446,8 +448,8 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
     }
   }
   if (options.pupil_area_rings > 0)
-    t.pupil_area = compute_pupil_area(camera, eye, face, options.pupil_area_rings, options.pupil_area_sectors);
-  if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points);
+    t.pupil_area = compute_pupil_area(camera, eye, face, options.pupil_area_rings, options.pupil_area_sectors, other_eyes);
+  if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points, other_eyes);
   return t;
 }
 

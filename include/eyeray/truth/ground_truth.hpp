@@ -171,11 +171,12 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
 /// the upper and lower lid (as scene::build_scene makes them); its other meshes (skin,
 /// caruncle, a head mesh) only hide margin points.
 EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& eye,
-                                 const model::Eyelids& eyelids, const model::Face& face, int points_per_margin);
+                                 const model::Eyelids& eyelids, const model::Face& face, int points_per_margin,
+                                 const std::vector<const model::Eye*>& other_eyes = {});
 
 /// The pupil's refracted area and its visible part (see PupilArea).
 PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
-                             int rings, int sectors);
+                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes = {});
 
 /// Whether the segment from a to b crosses any triangle of the meshes (its end points
 /// excluded by 1e-9 of its length).
