@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -47,6 +48,13 @@ class ProgressBar {
  private:
   std::chrono::steady_clock::time_point start_;
 };
+
+/// A progress callback drawing the bar on a terminal, or none.
+std::function<void(int, int)> terminal_progress() {
+  if (!isatty(STDERR_FILENO)) return {};
+  auto bar = std::make_shared<ProgressBar>();
+  return [bar](int done, int total) { (*bar)(done, total); };
+}
 
 }  // namespace
 
@@ -102,10 +110,7 @@ int main(int argc, char** argv) {
       options.output_directory = output_directory;
       options.threads = thread_count;
       options.samples_per_pixel = spp;
-      if (isatty(STDERR_FILENO)) {
-        auto bar = std::make_shared<ProgressBar>();
-        options.progress = [bar](int done, int total) { (*bar)(done, total); };
-      }
+      options.progress = terminal_progress();
       const auto start = std::chrono::steady_clock::now();
       eyeray::pipeline::run_sequence(spec, options);
       std::cerr << "eyeray: rendered " << spec.frames << " frames of " << sequence_file << " in "
@@ -144,10 +149,7 @@ int main(int argc, char** argv) {
       options.output_directory = output_directory;
       options.scene_file = scene_file;
       options.threads = thread_count;
-      if (isatty(STDERR_FILENO)) {
-        auto bar = std::make_shared<ProgressBar>();
-        options.progress = [bar](int done, int total) { (*bar)(done, total); };
-      }
+      options.progress = terminal_progress();
       const auto report = eyeray::pipeline::run_render_job(render_description, render_scene, options);
       std::cerr << "eyeray: rendered " << scene_file << " at " << render_scene.render.samples_per_pixel
                 << " spp on " << thread_count << " threads in " << report.radiance_seconds
