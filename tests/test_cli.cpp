@@ -1,6 +1,8 @@
 // The eyeray program end to end (validate, truth to a file and to stdout, exit codes, no partial or temporary files left behind) and the atomic file writer it relies on.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "eyeray/pipeline/sequence.hpp"
 #include "eyeray/scene/scene.hpp"
 
@@ -619,6 +621,37 @@ TEST(CliSequence, BadSequencesAreRefusedBeforeAnythingIsWritten) {
   refused(R"({"schema": "eyeray.sequence/1", "scene": "scene.json", "frames": 3,
       "tracks": {"render.image_index": [[0, 5]]}})",
           "tracks.render.image_index: the sequence sets render.image_index to the frame number itself");
+}
+
+}  // namespace
+
+namespace {
+
+// The truth file of a head with two eyes: the second eye under "second_eye", placed by the
+// head's pose (the mirrored offset turned 8 degrees about y, written out here), with its own
+// lashes counted.
+TEST(CliTruth, SecondEyeIsWrittenWithItsOwnSection) {
+  const CliResult r = run("truth " + quote((kSource / "examples" / "remote-head.json").string()));
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  const json t = json::parse(r.out);
+  ASSERT_TRUE(t["second_eye"].is_object());
+  const json& second = t["second_eye"];
+  EXPECT_EQ(t["eye"]["side"], "right");
+  EXPECT_EQ(second["eye"]["side"], "left");
+  const double a = 8.0 * M_PI / 180.0;
+  EXPECT_NEAR(second["eye"]["position_mm"][0].get<double>(), 31.0 * std::cos(a), 1e-9);
+  EXPECT_NEAR(second["eye"]["position_mm"][1].get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(second["eye"]["position_mm"][2].get<double>(), -31.0 * std::sin(a), 1e-9);
+  EXPECT_NEAR(t["eye"]["position_mm"][0].get<double>(), -31.0 * std::cos(a), 1e-9);
+  EXPECT_EQ(t["eyelids"]["eyelash_count"], 155);
+  EXPECT_EQ(second["eyelids"]["eyelash_count"], 155);
+  EXPECT_EQ(second["pupil"]["contour"].size(), 64u);
+  EXPECT_EQ(second["glints"].size(), 2u);
+  for (const char* key : {"points", "axes", "iris", "limbus"}) EXPECT_TRUE(second.contains(key)) << key;
+  // One eye: null.
+  const CliResult one = run("truth " + quote((kSource / "examples" / "remote-face.json").string()));
+  ASSERT_EQ(one.exit_code, 0) << describe(one);
+  EXPECT_TRUE(json::parse(one.out)["second_eye"].is_null());
 }
 
 }  // namespace

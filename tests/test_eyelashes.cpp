@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "eyeray/core/errors.hpp"
+#include "test_support.hpp"
 #include "eyeray/core/rng.hpp"
 #include "eyeray/model/eyelashes.hpp"
 #include "eyeray/render/ray_tracer.hpp"
@@ -32,7 +33,7 @@ std::string scene_json(const std::string& camera, const std::string& extra = "",
     "eyelids": {)" + lids + extra + "}}";
 }
 
-scene::Scene make(const std::string& json) { return scene::build_scene(scene::parse_scene(scene::Json::parse(json))); }
+scene::Scene make(const std::string& json) { return eyeray::test_support::make_scene(json); }
 
 model::Hair random_hair(eyeray::core::Pcg32& rng) {
   model::Hair h;
@@ -204,14 +205,7 @@ TEST(Eyelashes, TruthOcclusionAgreesWithEmbreeAlongTheExactRays) {
 }
 
 TEST(Eyelashes, BadLashParametersAreRefused) {
-  auto messages = [](const std::string& json) {
-    try {
-      scene::parse_scene(scene::Json::parse(json));
-    } catch (const eyeray::core::ValidationError& e) {
-      return e.messages();
-    }
-    return std::vector<std::string>{};
-  };
+  auto messages = [](const std::string& json) { return eyeray::test_support::refusal_messages(json, false); };
   EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"upper": {"count": -1}}}})"),
             std::vector<std::string>{"eyelids.eyelashes.upper.count = -1: must be an integer in [0, 400]"});
   EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"lower": {"length_mm": 30}}}})"),

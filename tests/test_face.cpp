@@ -9,7 +9,7 @@
 #include <cmath>
 #include <iostream>
 
-#include "coverage_iso.hpp"
+#include "test_support.hpp"
 #include "eyeray/core/errors.hpp"
 #include "eyeray/core/rng.hpp"
 #include "eyeray/model/face_geometry.hpp"
@@ -34,7 +34,7 @@ std::string near_eye(const std::string& eyelids) {
     "eyelids": )" + eyelids + "}";
 }
 
-scene::Scene make(const std::string& json) { return scene::build_scene(scene::parse_scene(scene::Json::parse(json))); }
+scene::Scene make(const std::string& json) { return eyeray::test_support::make_scene(json); }
 
 TEST(Face, ClosedEyeShowsNoPupilAndNoGlint) {
   const auto s = make(near_eye(R"({"closedness": 1})"));
@@ -131,14 +131,7 @@ TEST(Face, OcclusionFlagsAgreeWithTheLabels) {
 }
 
 TEST(Face, BadEyelidParametersAreRefused) {
-  auto messages = [](const std::string& json) {
-    try {
-      scene::parse_scene(scene::Json::parse(json));
-    } catch (const eyeray::core::ValidationError& e) {
-      return e.messages();
-    }
-    return std::vector<std::string>{};
-  };
+  auto messages = [](const std::string& json) { return eyeray::test_support::refusal_messages(json, false); };
   EXPECT_EQ(messages(R"({"eyelids": {"closedness": 1.5}})"),
             std::vector<std::string>{"eyelids.closedness = 1.5: must be in [0.0, 1.0]"});
   EXPECT_EQ(messages(R"({"eyelids": {"closedness": 0.5, "upper_openness": 1}})"),
@@ -154,14 +147,7 @@ TEST(Face, BadEyelidParametersAreRefused) {
 // review: a camera at [0, 9.5, 10] sat inside the upper lid). The inside test (ray parity)
 // is checked against points known to be inside and outside.
 TEST(Face, CameraAndLedsInsideALidAreRefused) {
-  auto build_messages = [](const std::string& json) {
-    try {
-      scene::build_scene(scene::parse_scene(scene::Json::parse(json)));
-    } catch (const eyeray::core::ValidationError& e) {
-      return e.messages();
-    }
-    return std::vector<std::string>{};
-  };
+  auto build_messages = [](const std::string& json) { return eyeray::test_support::refusal_messages(json, true); };
   EXPECT_EQ(build_messages(R"({"camera": {"position_mm": [0, 9.5, 10]}, "eyelids": {}})"),
             std::vector<std::string>{"camera.position_mm = [0.0, 9.5, 10.0]: inside the upper eyelid"});
   EXPECT_EQ(build_messages(R"({"leds": [{"position_mm": [0, -9.5, 10.2], "radius_mm": 0.5}], "eyelids": {}})"),
@@ -282,16 +268,8 @@ TEST(Face, VisiblePupilAreaAgreesWithTheCoverage) {
   const auto t = scene::scene_ground_truth(with_face);
   const auto t_bare = scene::scene_ground_truth(bare);
   // Over the bare pupil's bounding box, 4 px wider.
-  double x_min = 1e30, y_min = 1e30, x_max = -1e30, y_max = -1e30;
-  for (const auto& p : t_bare.pupil.points) {
-    ASSERT_TRUE(p.valid);
-    x_min = std::min(x_min, p.p_img->x());
-    y_min = std::min(y_min, p.p_img->y());
-    x_max = std::max(x_max, p.p_img->x());
-    y_max = std::max(y_max, p.p_img->y());
-  }
-  const render::PixelRegion region{static_cast<int>(x_min) - 4, static_cast<int>(y_min) - 4,
-                                   static_cast<int>(x_max - x_min) + 9, static_cast<int>(y_max - y_min) + 9};
+  for (const auto& p : t_bare.pupil.points) ASSERT_TRUE(p.valid);
+  const render::PixelRegion region = eyeray::test_support::contour_region(t_bare.pupil, 4);
   auto pupil_sum = [&](const scene::Scene& s) {
     const render::RayTracer tracer(s.eye, s.leds, s.face);
     const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 8);
@@ -364,16 +342,7 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, options, s.face);
   ASSERT_GT(t.pupil.valid_count, 100);
   ASSERT_LT(t.pupil.valid_count, 1024);  // partly hidden
-  double x_min = 1e30, y_min = 1e30, x_max = -1e30, y_max = -1e30;
-  for (const auto& p : t.pupil.points) {
-    if (!p.p_img) continue;
-    x_min = std::min(x_min, p.p_img->x());
-    y_min = std::min(y_min, p.p_img->y());
-    x_max = std::max(x_max, p.p_img->x());
-    y_max = std::max(y_max, p.p_img->y());
-  }
-  const render::PixelRegion region{static_cast<int>(x_min) - 4, static_cast<int>(y_min) - 4,
-                                   static_cast<int>(x_max - x_min) + 9, static_cast<int>(y_max - y_min) + 9};
+  const render::PixelRegion region = eyeray::test_support::contour_region(t.pupil, 4);
   const render::RayTracer tracer(s.eye, s.leds, s.face);
   const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 12);
   const auto face = lid_coverage(cov, true);
@@ -387,16 +356,7 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
       for (int dx = -2; dx <= 2; ++dx) near_face |= face_at(x + dx, y + dy) > 0.0f;
     if (near_face) continue;
     // Distance to the analytic contour's polyline through its valid points.
-    double best = 1e30;
-    const auto& cp = t.pupil.points;
-    for (std::size_t i = 0; i < cp.size(); ++i) {
-      const auto& a = cp[i];
-      const auto& b = cp[(i + 1) % cp.size()];
-      if (!a.valid || !b.valid) continue;
-      const Vec2 d = *b.p_img - *a.p_img, w = Vec2(q.x, q.y) - *a.p_img;
-      const double f = std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0);
-      best = std::min(best, (w - f * d).norm());
-    }
+    const double best = eyeray::test_support::distance_to_contour(t.pupil, Vec2(q.x, q.y), true);
     worst = std::max(worst, best);
     EXPECT_LT(best, 0.06) << "iso point " << q.x << " " << q.y;
     ++checked;
@@ -465,14 +425,7 @@ TEST(Face, PeriocularSkinHidesNothingTheLidsShow) {
 }
 
 TEST(Face, BadFaceParametersAreRefused) {
-  auto messages = [](const std::string& json) {
-    try {
-      scene::build_scene(scene::parse_scene(scene::Json::parse(json)));
-    } catch (const eyeray::core::ValidationError& e) {
-      return e.messages();
-    }
-    return std::vector<std::string>{};
-  };
+  auto messages = [](const std::string& json) { return eyeray::test_support::refusal_messages(json, true); };
   EXPECT_EQ(messages(R"({"face": {}})"),
             std::vector<std::string>{"face: needs eyelids (the skin is set around them); add an \"eyelids\" section"});
   EXPECT_EQ(messages(R"({"eyelids": {}, "face": {"brow_height_mm": 3}})"),
@@ -579,21 +532,7 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   }
   EXPECT_NEAR(ta.pupil_area.visible_fraction, tb.pupil_area.visible_fraction, 1e-9);
   ASSERT_TRUE(ta.eyelids && tb.eyelids);
-  int margins = 0;
-  for (const bool upper : {true, false}) {
-    const auto& ma = upper ? ta.eyelids->upper_margin : ta.eyelids->lower_margin;
-    const auto& mb = upper ? tb.eyelids->upper_margin : tb.eyelids->lower_margin;
-    for (std::size_t k = 0; k < ma.size(); ++k) {
-      EXPECT_EQ(ma[k].valid, mb[k].valid) << k;
-      if (ma[k].valid && mb[k].valid) {
-        EXPECT_LT((ma[k].p_img - mb[k].p_img).norm(), 1e-5) << k;
-        ++margins;
-      }
-    }
-  }
-  EXPECT_GT(margins, 60);
-  EXPECT_LT((*ta.eyelids->nasal_canthus.p_img - *tb.eyelids->nasal_canthus.p_img).norm(), 1e-6);
-  EXPECT_LT((*ta.eyelids->temporal_canthus.p_img - *tb.eyelids->temporal_canthus.p_img).norm(), 1e-6);
+  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 60);
 }
 
 // No window through the face: from cameras close to the eye, rays aimed at points around the

@@ -20,6 +20,7 @@
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/sampling.hpp"
 #include "eyeray/scene/scene.hpp"
+#include "test_support.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
 namespace {
@@ -30,9 +31,7 @@ namespace render = eyeray::render;
 namespace scene = eyeray::scene;
 namespace truth = eyeray::truth;
 
-scene::Scene make_scene(const std::string& json) {
-  return scene::build_scene(scene::parse_scene(scene::Json::parse(json)));
-}
+using eyeray::test_support::make_scene;
 
 struct Rendered {
   int x0, y0, w, h;

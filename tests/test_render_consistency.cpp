@@ -7,7 +7,7 @@
 #include <iostream>
 #include <opencv2/imgproc.hpp>
 
-#include "coverage_iso.hpp"
+#include "test_support.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 

@@ -9,7 +9,7 @@
 #include <cmath>
 #include <iostream>
 
-#include "coverage_iso.hpp"
+#include "test_support.hpp"
 #include "eyeray/core/errors.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
@@ -25,7 +25,7 @@ namespace render = eyeray::render;
 namespace scene = eyeray::scene;
 namespace truth = eyeray::truth;
 
-scene::Scene make(const std::string& json) { return scene::build_scene(scene::parse_scene(scene::Json::parse(json))); }
+scene::Scene make(const std::string& json) { return eyeray::test_support::make_scene(json); }
 
 const char* kHead = R"("head": {"position_mm": [0, 0, 0], "eyes": "both"},
     "eye": {"pupil_radius_mm": 3, "gaze": {"target_mm": [0, 0, 600]}},
@@ -95,16 +95,7 @@ TEST(TwoEyes, SecondPupilCoverageLiesOnItsContour) {
   const auto pts = eyeray::test_support::iso_points(cov, render::Label::pupil);
   ASSERT_GT(pts.size(), 50u);
   double worst = 0.0;
-  for (const auto& q : pts) {
-    double best = 1e30;
-    const auto& cp = t.pupil.points;
-    for (std::size_t i = 0; i < cp.size(); ++i) {
-      const Vec2 a = *cp[i].p_img, d = *cp[(i + 1) % cp.size()].p_img - a, w = Vec2(q.x, q.y) - a;
-      const double f = std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0);
-      best = std::min(best, (w - f * d).norm());
-    }
-    worst = std::max(worst, best);
-  }
+  for (const auto& q : pts) worst = std::max(worst, eyeray::test_support::distance_to_contour(t.pupil, Vec2(q.x, q.y), false));
   std::cout << pts.size() << " iso points of the second pupil, worst " << worst << " px from its contour\n";
   EXPECT_LT(worst, 0.06);
   // And the render of both eyes is deterministic and lights the second iris.
@@ -165,21 +156,7 @@ TEST(TwoEyes, SecondEyesMarginsEqualTheEyeAloneWithItsFace) {
     "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}], "eyelids": {"closedness": 0.2}, "face": {}})");
   const auto t2 = scene::scene_ground_truth(both, 1), t1 = scene::scene_ground_truth(alone);
   ASSERT_TRUE(t2.eyelids && t1.eyelids);
-  int compared = 0;
-  for (const bool upper : {true, false}) {
-    const auto& a = upper ? t2.eyelids->upper_margin : t2.eyelids->lower_margin;
-    const auto& b = upper ? t1.eyelids->upper_margin : t1.eyelids->lower_margin;
-    ASSERT_EQ(a.size(), b.size());
-    for (std::size_t k = 0; k < a.size(); ++k) {
-      EXPECT_EQ(a[k].valid, b[k].valid) << k;
-      if (a[k].valid && b[k].valid) {
-        EXPECT_LT((a[k].p_img - b[k].p_img).norm(), 1e-6) << k;
-        ++compared;
-      }
-    }
-  }
-  EXPECT_GT(compared, 60);
-  EXPECT_LT((*t2.eyelids->nasal_canthus.p_img - *t1.eyelids->nasal_canthus.p_img).norm(), 1e-9);
+  EXPECT_GT(eyeray::test_support::expect_same_margins(*t2.eyelids, *t1.eyelids, 1e-6, 1e-9), 60);
   // The first eye's margins are its own: they differ from the second eye's.
   const auto t0 = scene::scene_ground_truth(both, 0);
   EXPECT_GT((*t0.eyelids->nasal_canthus.p_img - *t2.eyelids->nasal_canthus.p_img).norm(), 10.0);
@@ -231,14 +208,7 @@ TEST(TwoEyes, NearEyeHidesTheFarPupilsAreaAndMargins) {
 }
 
 TEST(TwoEyes, BadSecondEyesAreRefused) {
-  auto messages = [](const std::string& json) {
-    try {
-      make(json);
-    } catch (const eyeray::core::ValidationError& e) {
-      return e.messages();
-    }
-    return std::vector<std::string>{};
-  };
+  auto messages = [](const std::string& json) { return eyeray::test_support::refusal_messages(json, true); };
   const auto wrong_side = messages(R"({"head": {"eyes": "both", "eye_offset_mm": [31, 0, 0]}})");
   ASSERT_EQ(wrong_side.size(), 1u);
   EXPECT_NE(wrong_side[0].find("head.eye_offset_mm = [31.0, 0.0, 0.0]: with two eyes the right eye's x must be below -"),

@@ -149,7 +149,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
                     {"lower_openness", e.lower_openness},
                     {"fissure_width_mm", e.fissure_width_mm},
                     {"canthal_tilt_deg", e.canthal_tilt_deg},
-                    {"eyelash_count", scene.second_eye ? scene.first_eye_hairs : scene.face.hairs.size()}};
+                    {"eyelash_count", scene.first_eye_hairs}};
     if (t.eyelids) {
       const auto& lt = *t.eyelids;
       auto margin = [](const std::vector<truth::MarginPoint>& points) {

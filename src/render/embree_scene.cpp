@@ -291,8 +291,8 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
   if (impl_->device == nullptr) throw std::runtime_error("Embree: cannot create a device");
   rtcSetDeviceErrorFunction(impl_->device, error_callback, &impl_->error);
   impl_->scene = rtcNewScene(impl_->device);
-  // Watertight triangles: a ray through a shared edge of two triangles meets one of them
-  // (without it, about 1 ray in 6000 slipped through the face's meshes at their edges).
+  // Watertight triangles: a ray through an edge shared by two triangles meets one of them
+  // (Embree's robust mode; no slower in the benchmarks).
   rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
 
   RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);

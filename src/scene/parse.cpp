@@ -394,16 +394,20 @@ model::PeriocularParameters parse_face(ObjectReader r) {
   return p;
 }
 
+/// The scene files' rotation from angles (x, y, z) in degrees: R = Rz Ry Rx (about the
+/// fixed axes, x first).
+core::Mat3 rotation_zyx_deg(const Vec3& angles_deg) {
+  return core::rotation_z(core::deg_to_rad(angles_deg.z())) * core::rotation_y(core::deg_to_rad(angles_deg.y())) *
+         core::rotation_x(core::deg_to_rad(angles_deg.x()));
+}
+
 std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::filesystem::path& base_directory) {
   HeadMeshDescription h;
   const auto file = r.optional_string("file");
   h.unit_mm = r.number("unit_mm", h.unit_mm, {0.0, 1e6, true});
   h.eye_centre = r.vec3("eye_centre", h.eye_centre);
   const auto angles = r.optional_numbers("rotation_deg", 3, {-360.0, 360.0});
-  if (angles)
-    h.rotation_world_from_mesh = core::rotation_z(core::deg_to_rad((*angles)[2])) *
-                                 core::rotation_y(core::deg_to_rad((*angles)[1])) *
-                                 core::rotation_x(core::deg_to_rad((*angles)[0]));
+  if (angles) h.rotation_world_from_mesh = rotation_zyx_deg({(*angles)[0], (*angles)[1], (*angles)[2]});
   bool ok = true;
   if (!file) {
     r.problems().add(r.path_of("file") + ": required (an OBJ, PLY, glTF or other mesh file, relative to the scene file)");
@@ -503,9 +507,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     pose.position_mm = h.vec3("position_mm", pose.position_mm);
     if (const auto angles = h.optional_numbers("rotation_deg", 3, {-360.0, 360.0})) {
       pose.rotation_deg = Vec3((*angles)[0], (*angles)[1], (*angles)[2]);
-      pose.rotation_world_from_head = core::rotation_z(core::deg_to_rad(pose.rotation_deg.z())) *
-                                      core::rotation_y(core::deg_to_rad(pose.rotation_deg.y())) *
-                                      core::rotation_x(core::deg_to_rad(pose.rotation_deg.x()));
+      pose.rotation_world_from_head = rotation_zyx_deg(pose.rotation_deg);
     }
     // The right eye sits on the subject's right (-x of the head), the left eye on +x.
     const double side = scene.eye.side == model::EyeSide::right ? -1.0 : 1.0;

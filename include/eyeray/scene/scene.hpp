@@ -98,7 +98,8 @@ struct Scene {
   std::optional<model::PeriocularParameters> periocular;
   /// The second eye of a head with two (head.eyes = "both").
   std::optional<model::Eye> second_eye;
-  /// How many of face.hairs belong to the first eye (the rest to the second).
+  /// How many of face.hairs belong to the first eye (the rest to the second; all of them with
+  /// one eye).
   std::size_t first_eye_hairs = 0;
   /// The face: the upper and lower lid's meshes, then the periocular skin and the caruncle
   /// when asked for, and the lashes.

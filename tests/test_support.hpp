@@ -1,0 +1,123 @@
+// Helpers shared by the tests: scenes from JSON, the messages of refused scenes, sub-pixel
+// points of a label's boundary from its rendered coverage, distances to a contour's polyline,
+// the pixel region around a contour, and the comparison of two eyelid truths.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "eyeray/core/errors.hpp"
+#include "eyeray/render/coverage.hpp"
+#include "eyeray/scene/scene.hpp"
+#include "eyeray/truth/ground_truth.hpp"
+
+namespace eyeray::test_support {
+
+namespace render = eyeray::render;
+
+/// A scene parsed from JSON and built.
+inline scene::Scene make_scene(const std::string& json) {
+  return scene::build_scene(scene::parse_scene(scene::Json::parse(json)));
+}
+
+/// The messages with which parsing (and, with `build`, building) refuses a scene; empty when
+/// it is accepted.
+inline std::vector<std::string> refusal_messages(const std::string& json, bool build = false) {
+  try {
+    const auto d = scene::parse_scene(scene::Json::parse(json));
+    if (build) scene::build_scene(d);
+  } catch (const core::ValidationError& e) {
+    return e.messages();
+  }
+  return {};
+}
+
+/// Distance from q to the polyline through a contour's image points (closed), using only the
+/// segments between valid points when `valid_only`.
+inline double distance_to_contour(const truth::Contour& contour, const core::Vec2& q, bool valid_only) {
+  double best = 1e300;
+  const auto& cp = contour.points;
+  for (std::size_t i = 0; i < cp.size(); ++i) {
+    const auto& a = cp[i];
+    const auto& b = cp[(i + 1) % cp.size()];
+    if (!a.p_img || !b.p_img || (valid_only && (!a.valid || !b.valid))) continue;
+    const core::Vec2 d = *b.p_img - *a.p_img, w = q - *a.p_img;
+    const double f = std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (w - f * d).norm());
+  }
+  return best;
+}
+
+/// The pixel region around a contour's image points, `margin` pixels wider on each side.
+inline render::PixelRegion contour_region(const truth::Contour& contour, int margin) {
+  double x_min = 1e300, y_min = 1e300, x_max = -1e300, y_max = -1e300;
+  for (const auto& p : contour.points) {
+    if (!p.p_img) continue;
+    x_min = std::min(x_min, p.p_img->x());
+    y_min = std::min(y_min, p.p_img->y());
+    x_max = std::max(x_max, p.p_img->x());
+    y_max = std::max(y_max, p.p_img->y());
+  }
+  return {static_cast<int>(x_min) - margin, static_cast<int>(y_min) - margin,
+          static_cast<int>(x_max - x_min) + 2 * margin + 1, static_cast<int>(y_max - y_min) + 2 * margin + 1};
+}
+
+/// Expects the same valid margin points, within `tolerance_px`, and the same canthi, within
+/// `canthus_tolerance_px`; returns how many margin points were compared.
+inline int expect_same_margins(const truth::EyelidTruth& a, const truth::EyelidTruth& b, double tolerance_px,
+                               double canthus_tolerance_px) {
+  int compared = 0;
+  for (const bool upper : {true, false}) {
+    const auto& ma = upper ? a.upper_margin : a.lower_margin;
+    const auto& mb = upper ? b.upper_margin : b.lower_margin;
+    EXPECT_EQ(ma.size(), mb.size());
+    for (std::size_t k = 0; k < std::min(ma.size(), mb.size()); ++k) {
+      EXPECT_EQ(ma[k].valid, mb[k].valid) << (upper ? "upper " : "lower ") << k;
+      if (ma[k].valid && mb[k].valid) {
+        EXPECT_LT((ma[k].p_img - mb[k].p_img).norm(), tolerance_px) << (upper ? "upper " : "lower ") << k;
+        ++compared;
+      }
+    }
+  }
+  EXPECT_LT((*a.nasal_canthus.p_img - *b.nasal_canthus.p_img).norm(), canthus_tolerance_px);
+  EXPECT_LT((*a.temporal_canthus.p_img - *b.temporal_canthus.p_img).norm(), canthus_tolerance_px);
+  return compared;
+}
+
+// The boundary implied by the coverage: for a straight edge with unit normal n crossing a
+// pixel, the covered fraction of the pixel's square is a known function of the signed
+// distance from the pixel centre to the edge (the CDF of n . offset over the square: a
+// trapezoid of half-widths (|nx| + |ny|) / 2 and (|nx| - |ny|) / 2). Inverting it for each
+// partially covered pixel, with n from the coverage gradient, places the point where the
+// box-filtered edge crosses coverage 0.5; exact for straight edges, biased by ~1/(12 R) px
+// for a boundary of radius R px.
+inline std::vector<cv::Point2f> iso_points(const render::CoverageImage& img, render::Label label) {
+  std::vector<cv::Point2f> pts;
+  const auto& r = img.region;
+  for (int y = r.y0 + 1; y < r.y0 + r.height - 1; ++y) {
+    for (int x = r.x0 + 1; x < r.x0 + r.width - 1; ++x) {
+      const double c = img.at(label, x, y);
+      if (!(c > 0.01 && c < 0.99)) continue;
+      const double gx = 0.5 * (img.at(label, x + 1, y) - img.at(label, x - 1, y));
+      const double gy = 0.5 * (img.at(label, x, y + 1) - img.at(label, x, y - 1));
+      const double g = std::hypot(gx, gy);
+      if (g < 1e-6) continue;
+      const double nx = -gx / g, ny = -gy / g;  // outward: coverage falls along n
+      const double a = std::max(std::abs(nx), std::abs(ny)), b = std::min(std::abs(nx), std::abs(ny));
+      const double low = b / (2.0 * a);  // coverage where the linear part begins
+      double delta;                      // signed distance from the centre to the edge along n
+      if (c < low) delta = -(a + b) / 2.0 + std::sqrt(2.0 * a * b * c);
+      else if (c > 1.0 - low) delta = (a + b) / 2.0 - std::sqrt(2.0 * a * b * (1.0 - c));
+      else delta = (c - 0.5) * a;
+      pts.emplace_back(static_cast<float>(x + delta * nx), static_cast<float>(y + delta * ny));
+    }
+  }
+  return pts;
+}
+
+}  // namespace eyeray::test_support
