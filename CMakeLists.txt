@@ -34,6 +34,7 @@ add_library(eyeray
   src/model/eyelids.cpp
   src/model/eyelashes.cpp
   src/model/periocular.cpp
+  src/model/head_shape.cpp
   src/model/face_geometry.cpp
   src/truth/ellipse.cpp
   src/truth/ground_truth.cpp

@@ -100,31 +100,8 @@ TEST(Face, OcclusionFlagsAgreeWithTheLabels) {
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {128, 0, 0}, s.face);
   const render::RayTracer tracer(s.eye, s.leds, s.face);
   const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, {}, 4);
-  const int width = s.camera.intrinsics().width_px;
-  std::vector<float> face(cov.coverage[0].size(), 0.0f);
-  for (const auto l : {render::Label::skin, render::Label::eyelid_margin, render::Label::eyelash})
-    for (std::size_t i = 0; i < face.size(); ++i) face[i] += cov.coverage[static_cast<int>(l)][i];
-  int hidden = 0, visible = 0;
-  for (const auto& p : t.pupil.points) {
-    if (!p.p_img || !p.path_found || !p.front_facing || !p.inside_limbus) continue;
-    const int x = static_cast<int>(std::lround(p.p_img->x())), y = static_cast<int>(std::lround(p.p_img->y()));
-    if (x < 1 || y < 1 || x >= width - 1 || y >= s.camera.intrinsics().height_px - 1) continue;
-    bool mixed = false;
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        const float c = face[(y + dy) * width + (x + dx)];
-        mixed |= c > 1e-6f && c < 1.0f - 1e-6f;
-      }
-    if (mixed) continue;
-    const float c = face[y * width + x];
-    if (p.unoccluded_by_face) {
-      EXPECT_LT(c, 1e-6f) << "visible point at " << p.p_img->transpose();
-      ++visible;
-    } else {
-      EXPECT_GT(c, 1.0f - 1e-6f) << "hidden point at " << p.p_img->transpose();
-      ++hidden;
-    }
-  }
+  const auto [hidden, visible] = eyeray::test_support::check_occlusion_against_labels(
+      t.pupil, cov, s.camera.intrinsics().width_px, s.camera.intrinsics().height_px, "near eye");
   std::cout << hidden << " hidden and " << visible << " visible pupil points checked\n";
   EXPECT_GT(hidden, 5);
   EXPECT_GT(visible, 5);
@@ -466,23 +443,10 @@ TEST(Face, SkinLeavesTheRenderedEyeAsTheLidsShowIt) {
       const auto without = make(base + "}");
       const auto with = make(base + R"(, "face": {"caruncle": false}})");
       const render::RayTracer a(without.eye, without.leds, without.face), b(with.eye, with.leds, with.face);
-      const double n = with.eye.geometry().cornea_refractive_index;
-      const auto& in = with.camera.intrinsics();
-      int mismatches = 0;
-      for (int y = 0; y < in.height_px; ++y)
-        for (int x = 0; x < in.width_px; ++x) {
-          const auto m = with.camera.pixel_to_normalized({double(x), double(y)});
-          if (!m) continue;
-          const Vec3 o = with.camera.position_world();
-          const Vec3 d = with.camera.direction_to_world(Vec3(m->x(), m->y(), 1.0)).normalized();
-          const auto la = render::trace_chain(a, n, o, d).label;
-          if (la != render::Label::sclera && la != render::Label::iris && la != render::Label::pupil &&
-              la != render::Label::cornea_other)
-            continue;
-          ++compared;
-          if (render::trace_chain(b, n, o, d).label != la) ++mismatches;
-        }
-      EXPECT_EQ(mismatches, 0) << camera << " " << lids;
+      EXPECT_EQ(eyeray::test_support::eye_label_mismatches(with.camera, a, b, with.eye.geometry().cornea_refractive_index,
+                                                           compared),
+                0)
+          << camera << " " << lids;
     }
   EXPECT_GT(compared, 20000);
 }

@@ -13,6 +13,7 @@
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/render/coverage.hpp"
+#include "eyeray/render/ray_tracer.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -118,6 +119,80 @@ inline std::vector<cv::Point2f> iso_points(const render::CoverageImage& img, ren
     }
   }
   return pts;
+}
+
+/// Along every pixel's ray (pixel corners) that meets the eye in `reference` (sclera, iris,
+/// pupil or cornea), whether `other` meets the same part: returns the mismatches, and adds
+/// the rays compared to `compared`.
+inline int eye_label_mismatches(const model::Camera& camera, const render::RayTracer& reference,
+                                const render::RayTracer& other, double cornea_index, int& compared) {
+  const auto& in = camera.intrinsics();
+  int mismatches = 0;
+  for (int y = 0; y < in.height_px; ++y)
+    for (int x = 0; x < in.width_px; ++x) {
+      const auto m = camera.pixel_to_normalized({double(x), double(y)});
+      if (!m) continue;
+      const core::Vec3 o = camera.position_world();
+      const core::Vec3 d = camera.direction_to_world(core::Vec3(m->x(), m->y(), 1.0)).normalized();
+      const auto label = render::trace_chain(reference, cornea_index, o, d).label;
+      if (label != render::Label::sclera && label != render::Label::iris && label != render::Label::pupil &&
+          label != render::Label::cornea_other)
+        continue;
+      ++compared;
+      mismatches += render::trace_chain(other, cornea_index, o, d).label != label;
+    }
+  return mismatches;
+}
+
+/// Holds the truth's occlusion flags of pupil points against a rendered coverage: each point
+/// flagged hidden by the face lies on a pixel wholly covered by skin, lid margin or lash, each
+/// visible one on a pixel with none of them (points next to partly covered pixels are
+/// skipped). Returns {hidden, visible} points checked.
+inline std::pair<int, int> check_occlusion_against_labels(const truth::Contour& pupil, const render::CoverageImage& cov,
+                                                          int width, int height, const std::string& what) {
+  std::vector<float> face(cov.coverage[0].size(), 0.0f);
+  for (const auto l : {render::Label::skin, render::Label::eyelid_margin, render::Label::eyelash})
+    for (std::size_t i = 0; i < face.size(); ++i) face[i] += cov.coverage[static_cast<int>(l)][i];
+  int hidden = 0, visible = 0;
+  for (const auto& p : pupil.points) {
+    if (!p.p_img || !p.path_found || !p.front_facing || !p.inside_limbus) continue;
+    const int x = static_cast<int>(std::lround(p.p_img->x())), y = static_cast<int>(std::lround(p.p_img->y()));
+    if (x < 1 || y < 1 || x >= width - 1 || y >= height - 1) continue;
+    bool mixed = false;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const float c = face[(y + dy) * width + (x + dx)];
+        mixed |= c > 1e-6f && c < 1.0f - 1e-6f;
+      }
+    if (mixed) continue;
+    const float c = face[y * width + x];
+    if (p.unoccluded_by_face) {
+      EXPECT_LT(c, 1e-6f) << what << ": visible point at " << p.p_img->transpose();
+      ++visible;
+    } else {
+      EXPECT_GT(c, 1.0f - 1e-6f) << what << ": hidden point at " << p.p_img->transpose();
+      ++hidden;
+    }
+  }
+  return {hidden, visible};
+}
+
+/// The worst distance (px) from the rendered coverage's iso-points of the pupil, in a window
+/// around its analytic ellipse, to the contour (its valid part only, with `valid_only`);
+/// `count`: how many iso-points there were.
+inline double worst_pupil_iso_distance(const model::Camera& camera, const render::RayTracer& tracer,
+                                       double cornea_index, const truth::Contour& pupil, bool valid_only,
+                                       std::size_t& count) {
+  const auto& e = pupil.ellipse->ellipse;
+  const int half = static_cast<int>(std::ceil(e.semi_major)) + 4;
+  const render::PixelRegion region{static_cast<int>(e.centre.x()) - half, static_cast<int>(e.centre.y()) - half,
+                                   2 * half + 1, 2 * half + 1};
+  const auto cov = render::render_coverage(camera, tracer, cornea_index, region, 12);
+  const auto pts = iso_points(cov, render::Label::pupil);
+  count = pts.size();
+  double worst = 0.0;
+  for (const auto& q : pts) worst = std::max(worst, distance_to_contour(pupil, core::Vec2(q.x, q.y), valid_only));
+  return worst;
 }
 
 }  // namespace eyeray::test_support

@@ -88,15 +88,12 @@ TEST(TwoEyes, SecondPupilCoverageLiesOnItsContour) {
   ASSERT_EQ(t.pupil.valid_count, 1024);
   const auto& e = t.pupil.ellipse->ellipse;
   const int half = static_cast<int>(std::ceil(e.semi_major)) + 4;
-  const render::PixelRegion region{static_cast<int>(e.centre.x()) - half, static_cast<int>(e.centre.y()) - half,
-                                   2 * half + 1, 2 * half + 1};
   const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
-  const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, region, 12);
-  const auto pts = eyeray::test_support::iso_points(cov, render::Label::pupil);
-  ASSERT_GT(pts.size(), 50u);
-  double worst = 0.0;
-  for (const auto& q : pts) worst = std::max(worst, eyeray::test_support::distance_to_contour(t.pupil, Vec2(q.x, q.y), false));
-  std::cout << pts.size() << " iso points of the second pupil, worst " << worst << " px from its contour\n";
+  std::size_t count = 0;
+  const double worst = eyeray::test_support::worst_pupil_iso_distance(
+      s.camera, tracer, s.eye.geometry().cornea_refractive_index, t.pupil, false, count);
+  ASSERT_GT(count, 50u);
+  std::cout << count << " iso points of the second pupil, worst " << worst << " px from its contour\n";
   EXPECT_LT(worst, 0.06);
   // And the render of both eyes is deterministic and lights the second iris.
   auto r = s.render;

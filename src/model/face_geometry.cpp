@@ -67,11 +67,12 @@ int MeshIndex::build(int first, int count) {
   return index;
 }
 
-double MeshIndex::first_hit(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
-  if (nodes_.empty()) return t_max;
+template <class Leaf>
+void MeshIndex::traverse(const Vec3& origin, const Vec3& dir, double t_min, const double& t_far, Leaf&& leaf) const {
+  if (nodes_.empty()) return;
   // Slab test against each box, with the reciprocal direction (inf for zero components).
   const Vec3 inv(1.0 / dir.x(), 1.0 / dir.y(), 1.0 / dir.z());
-  auto box_hit = [&](const Node& n, double t_far) {
+  auto box_hit = [&](const Node& n) {
     double t0 = t_min, t1 = t_far;
     for (int a = 0; a < 3; ++a) {
       double ta = (n.lower[a] - origin[a]) * inv[a], tb = (n.upper[a] - origin[a]) * inv[a];
@@ -86,26 +87,44 @@ double MeshIndex::first_hit(const Vec3& origin, const Vec3& dir, double t_min, d
     }
     return true;
   };
-  double best = t_max;
   int stack[128];
   int top = 0;
   stack[top++] = 0;
   while (top > 0) {
     const Node& n = nodes_[stack[--top]];
-    if (!box_hit(n, best)) continue;
+    if (!box_hit(n)) continue;
     if (n.count > 0) {
-      for (int i = n.first; i < n.first + n.count; ++i) {
-        const Triangle& t = triangles_[i];
-        const auto hit = core::line_triangle_hit(origin, dir, t.a, t.b, t.c);
-        if (hit && *hit > t_min && *hit < best) best = *hit;
-      }
+      for (int i = n.first; i < n.first + n.count; ++i) leaf(triangles_[i]);
     } else {
       const int self = static_cast<int>(&n - nodes_.data());
       stack[top++] = n.second;
       stack[top++] = self + 1;
     }
   }
+}
+
+double MeshIndex::first_hit(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
+  double best = t_max;
+  traverse(origin, dir, t_min, best, [&](const Triangle& t) {
+    const auto hit = core::line_triangle_hit(origin, dir, t.a, t.b, t.c);
+    if (hit && *hit > t_min && *hit < best) best = *hit;
+  });
   return best;
+}
+
+int MeshIndex::count_hits(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
+  int hits = 0;
+  traverse(origin, dir, t_min, t_max, [&](const Triangle& t) {
+    const auto hit = core::line_triangle_hit(origin, dir, t.a, t.b, t.c);
+    if (hit && *hit > t_min && *hit < t_max) ++hits;
+  });
+  return hits;
+}
+
+bool MeshIndex::inside(const Vec3& p) const {
+  // The same generic direction as point_inside_mesh.
+  const Vec3 dir = Vec3(0.3176, 0.8794, 0.3546).normalized();
+  return count_hits(p, dir, 0.0, std::numeric_limits<double>::infinity()) % 2 == 1;
 }
 
 namespace {

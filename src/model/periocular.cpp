@@ -3,23 +3,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace eyeray::model {
 
+using core::smoothstep;
 using core::Vec3;
 
-namespace {
-
-double smoothstep(double edge0, double edge1, double x) {
-  const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
-}
-
-}  // namespace
-
-PeriocularSkin::PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye)
-    : params_(params), lids_(&lids), eye_(&eye) {
+PeriocularSkin::PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye,
+                               const HeadShape* head, const Vec3& eye_in_head_mm)
+    : params_(params), lids_(&lids), eye_(&eye), head_(head), eye_in_head_(eye_in_head_mm) {
   nasal_sign_ = eye.parameters().side == EyeSide::right ? 1.0 : -1.0;
   centre_ = eye.eyeball_centre_world();
   shell_radius_mm_ = eye.geometry().eyeball_radius_mm + lids.parameters().gap_mm + lids.parameters().thickness_mm;
@@ -50,20 +44,41 @@ double PeriocularSkin::fissure_distance_mm(double u, double v, double* opening_m
   return R * std::min(theta - down, up - theta);
 }
 
-double PeriocularSkin::depth(double u, double v) const {
+PeriocularSkin::Extent PeriocularSkin::extent() const {
+  const double h = params_.half_width_mm;
+  if (head_) {
+    // The head's height field on this side: from the midline to the head's side.
+    return {params_.midline_mm - head_->x_extent_mm(), params_.midline_mm, head_->y_min_mm() - eye_in_head_.y(),
+            head_->y_max_mm() - eye_in_head_.y()};
+  }
+  return {-h, params_.clip_at_midline ? params_.midline_mm : std::max(h, params_.midline_mm + 10.0), -h, h};
+}
+
+double PeriocularSkin::face_shape(double u, double v) const {
   const auto& p = params_;
-  // The face's shape.
   const double brow = p.brow_prominence_mm * std::exp(-std::pow((v - p.brow_height_mm) / 5.0, 2)) *
                       (1.0 - 0.5 * smoothstep(-5.0, -30.0, u));
   const double nose = p.nose_bridge_mm * smoothstep(10.0, p.midline_mm, u) * (1.0 - smoothstep(15.0, 30.0, v));
   const double cheek = p.cheek_prominence_mm * std::exp(-std::pow((v + 22.0) / 9.0, 2) - std::pow((u + 2.0) / 16.0, 2));
   const double temple = p.temple_recess_mm * smoothstep(-10.0, -38.0, u);
   const double face = p.base_depth_mm + brow + nose + cheek - temple;
-  // The lid shell (flat beyond its equator), and the face raised smoothly above it (a soft
-  // maximum with 1 mm of rounding).
+  if (!head_) return face;
+  // With a head: its face shape there, from this one (head frame, then back to the eye's).
+  const auto z = head_->face_z(eye_in_head_.x() + nasal_sign_ * u, eye_in_head_.y() + v, eye_in_head_.z() + face);
+  return z ? *z - eye_in_head_.z() : std::numeric_limits<double>::quiet_NaN();
+}
+
+double PeriocularSkin::depth(double u, double v) const {
+  const auto& p = params_;
+  const double face = face_shape(u, v);
+  if (std::isnan(face)) return face;
+  // The lid shell, and the face raised smoothly above it (a soft maximum with 1 mm of
+  // rounding). Beyond the shell's equator the raise falls away steeply (continuously), so
+  // that the face far from the eye keeps its own shape.
   const double R = shell_radius_mm_;
-  const double shell = std::sqrt(std::max(0.0, R * R - u * u - v * v));
-  const double a = face, b = shell + 0.3;
+  const double rho = std::hypot(u, v);
+  const double shell = std::sqrt(std::max(0.0, R * R - rho * rho));
+  const double a = face, b = (rho < R ? shell : -10.0 * (rho - R)) + 0.3;
   const double raised = 0.5 * (a + b + std::sqrt((a - b) * (a - b) + 1.0));
   // Blends: out of the fissure onto the shell, then from the shell to the face.
   const double au = u >= 0.0 ? p.junction_nasal_mm : p.junction_temporal_mm;
@@ -82,38 +97,70 @@ double PeriocularSkin::depth(double u, double v) const {
 bool PeriocularSkin::behind(const Vec3& p_world) const {
   const Vec3 local = eye_->rotation_world_from_head().transpose() * (p_world - centre_);
   const double u = nasal_sign_ * local.x(), v = local.y();
-  const double h = params_.half_width_mm;
-  const double u_max = params_.clip_at_midline ? params_.midline_mm : std::max(h, params_.midline_mm + 10.0);
-  if (u < -h || u > u_max || v < -h || v > h) return false;
-  return local.z() <= depth(u, v);
+  const Extent e = extent();
+  if (u < e.u_min || u > e.u_max || v < e.v_min || v > e.v_max) return false;
+  const double z = depth(u, v);
+  if (std::isnan(z) || local.z() > z) return false;
+  // With a head: behind the face but in front of the body (inside the body is the body's
+  // own test); a point behind the body's front is not behind the skin.
+  if (!head_) return true;
+  const auto body = head_->body_front_z(eye_in_head_.x() + nasal_sign_ * u, eye_in_head_.y() + v);
+  return !body || eye_in_head_.z() + local.z() >= *body;
 }
 
 TriangleMesh PeriocularSkin::mesh() const {
-  const double h = params_.half_width_mm, step = params_.resolution_mm;
-  const double u_min = -h, u_max = params_.clip_at_midline ? params_.midline_mm : std::max(h, params_.midline_mm + 10.0);
-  const int nu = std::max(2, static_cast<int>(std::ceil((u_max - u_min) / step)) + 1);
-  const int nv = std::max(2, static_cast<int>(std::ceil(2.0 * h / step)) + 1);
+  const double step = params_.resolution_mm;
+  const Extent e = extent();
+  const double u_min = e.u_min, u_max = e.u_max, v_min = e.v_min, v_max = e.v_max;
+  // The grid's lines: uniform; with a head, the spacing grows from the resolution within
+  // 20 mm of the eye by 5 % of the distance beyond, to at most 2.5 times it (the face far
+  // from the eye is smooth and seen from afar).
+  auto lines = [&](double lo, double hi) {
+    std::vector<double> t;
+    if (!head_) {
+      const int n = std::max(2, static_cast<int>(std::ceil((hi - lo) / step)) + 1);
+      for (int i = 0; i < n; ++i) t.push_back(lo + (hi - lo) * i / (n - 1));
+      return t;
+    }
+    auto spacing = [&](double x) { return std::min(2.5 * step, step + 0.05 * std::max(0.0, std::abs(x) - 20.0)); };
+    std::vector<double> up{0.0}, down;
+    while (up.back() < hi) up.push_back(std::min(hi, up.back() + spacing(up.back())));
+    down.push_back(0.0);
+    while (down.back() > lo) down.push_back(std::max(lo, down.back() - spacing(down.back())));
+    for (auto it = down.rbegin(); it != down.rend(); ++it)
+      if (*it >= lo && *it < 0.0) t.push_back(*it);
+    for (const double x : up)
+      if (x >= lo && x <= hi) t.push_back(x);
+    if (t.front() > lo) t.insert(t.begin(), lo);
+    if (t.back() < hi) t.push_back(hi);
+    return t;
+  };
+  const std::vector<double> us = lines(u_min, u_max), vs = lines(v_min, v_max);
+  const int nu = static_cast<int>(us.size()), nv = static_cast<int>(vs.size());
   TriangleMesh m;
   m.positions.reserve(static_cast<std::size_t>(nu) * nv);
+  std::vector<char> keep(static_cast<std::size_t>(nu) * nv);
   for (int j = 0; j < nv; ++j)
     for (int i = 0; i < nu; ++i) {
-      const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
-      m.positions.push_back(centre_ + eye_->rotation_world_from_head() * Vec3(nasal_sign_ * u, v, depth(u, v)));
+      const double u = us[i], v = vs[j];
+      const double z = depth(u, v);
+      // No skin where a head's body does not reach (beyond its outline, hidden in it).
+      keep[j * nu + i] = !std::isnan(z);
+      m.positions.push_back(centre_ + eye_->rotation_world_from_head() * Vec3(nasal_sign_ * u, v, keep[j * nu + i] ? z : 0.0));
     }
   // Vertices over the open fissure and within 1.5 mm of it (on the sphere of the margins)
   // are left out with their triangles: skin there would stand in front of the eye. Under the
   // lids the skin lies 0.15 mm inside the shell, so the hole's rim lies inside the lids'
   // bodies and does not show.
-  std::vector<char> keep(m.positions.size());
   for (int j = 0; j < nv; ++j)
     for (int i = 0; i < nu; ++i) {
-      const double u = u_min + (u_max - u_min) * i / (nu - 1), v = -h + 2.0 * h * j / (nv - 1);
+      const double u = us[i], v = vs[j];
       double opening = 0.0;
       const double into = fissure_distance_mm(u, v, &opening);
       // Beyond the canthi (opening 0) the hole reaches only 0.5 mm: there the lids' margins
       // meet, and a wider hole would reach the junction, where the skin rises out of the lid
       // shell, and open a window onto the space between shell and skin.
-      keep[j * nu + i] = into <= (opening > 0.0 ? -1.5 : -0.5);
+      keep[j * nu + i] = keep[j * nu + i] && into <= (opening > 0.0 ? -1.5 : -0.5);
     }
   for (int j = 0; j + 1 < nv; ++j)
     for (int i = 0; i + 1 < nu; ++i) {

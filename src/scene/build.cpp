@@ -22,7 +22,7 @@ model::Eye build_eye(const model::EyeParameters& params) {
 /// The face around one eye: its lids [upper, lower], then its skin and caruncle, and its
 /// lashes; every check of the camera and the LEDs against them (ValidationError).
 model::Face build_face_of(const SceneDescription& d, const model::Eye& eye, const Scene& scene,
-                          std::uint64_t lash_seed, bool clip_at_midline) {
+                          std::uint64_t lash_seed, bool clip_at_midline, const model::HeadShape* head) {
   model::Face face;
   std::optional<model::PeriocularParameters> face_params = d.face;
   if (face_params) face_params->clip_at_midline = clip_at_midline;
@@ -34,7 +34,10 @@ model::Face build_face_of(const SceneDescription& d, const model::Eye& eye, cons
       face.hairs.push_back(std::move(lash.hair));
   std::vector<std::string> skin_problems;
   if (face_params) {
-    const model::PeriocularSkin skin(*face_params, lids, eye);
+    const core::Vec3 eye_in_head =
+        d.head ? core::Vec3(d.head->rotation_world_from_head.transpose() * (eye.eyeball_centre_world() - d.head->position_mm))
+               : core::Vec3::Zero();
+    const model::PeriocularSkin skin(*face_params, lids, eye, head, eye_in_head);
     face.meshes.push_back(skin.mesh());
     if (face_params->caruncle) face.meshes.push_back(skin.caruncle_mesh());
     // The camera and the LEDs in front of the skin; the skin behind the open fissure (the
@@ -169,15 +172,25 @@ Scene build_scene(const SceneDescription& d) {
   }
   if (!(white > 0.0)) white = 1.0;
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
-              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, {}, 0, {}};
+              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, d.head_shape, {}, 0, {}};
   if (d.second_eye) scene.second_eye = build_eye(*d.second_eye);
   // The face's meshes: the first eye's lids (indices 0 and 1), the second eye's lids (2, 3),
   // then the skins and caruncles, or the user's head.
+  // A procedural head (needs both eyes, checked when parsed): its shape, in the head frame.
+  std::optional<model::HeadShape> head_shape;
+  if (d.head_shape && d.head && scene.second_eye) {
+    const core::Mat3 Rt = d.head->rotation_world_from_head.transpose();
+    head_shape.emplace(*d.head_shape,
+                       std::vector<core::Vec3>{Rt * (scene.eye.eyeball_centre_world() - d.head->position_mm),
+                                               Rt * (scene.second_eye->eyeball_centre_world() - d.head->position_mm)},
+                       scene.eye.geometry().eyeball_radius_mm);
+  }
+  const model::HeadShape* head = head_shape ? &*head_shape : nullptr;
   if (d.eyelids) {
     const bool two = scene.second_eye.has_value();
-    model::Face first = build_face_of(d, scene.eye, scene, d.render.seed, two);
+    model::Face first = build_face_of(d, scene.eye, scene, d.render.seed, two, head);
     model::Face second;
-    if (two) second = build_face_of(d, *scene.second_eye, scene, core::mix64(d.render.seed ^ 0x2ull), two);
+    if (two) second = build_face_of(d, *scene.second_eye, scene, core::mix64(d.render.seed ^ 0x2ull), two, head);
     for (int k = 0; k < 2; ++k) scene.face.meshes.push_back(std::move(first.meshes[k]));
     for (int k = 0; k < 2 && two; ++k) scene.face.meshes.push_back(std::move(second.meshes[k]));
     for (std::size_t k = 2; k < first.meshes.size(); ++k) scene.face.meshes.push_back(std::move(first.meshes[k]));
@@ -185,6 +198,45 @@ Scene build_scene(const SceneDescription& d) {
     scene.face.hairs = std::move(first.hairs);
     scene.first_eye_hairs = scene.face.hairs.size();
     for (auto& h : second.hairs) scene.face.hairs.push_back(std::move(h));
+  }
+  if (head) {
+    // The head's body, closed: nothing may sit inside it, and it must leave the eyes free.
+    model::TriangleMesh body = head->body_mesh(d.head->rotation_world_from_head, d.head->position_mm);
+    const model::MeshIndex body_index({body});
+    std::vector<std::string> problems;
+    if (body_index.inside(scene.camera.position_world()))
+      problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) + ": inside the head (face.head)");
+    for (std::size_t i = 0; i < scene.leds.size(); ++i) {
+      const auto& led = scene.leds[i];
+      bool inside = body_index.inside(led.position_world());
+      for (int a = 0; a < 3 && !inside; ++a)
+        for (const double sign : {-1.0, 1.0})
+          inside = inside || body_index.inside(led.position_world() + sign * led.parameters().radius_mm * core::Vec3::Unit(a));
+      if (inside)
+        problems.push_back("leds[" + std::to_string(i) + "].position_mm = " + show_vec3(led.position_world()) +
+                           ": the LED's sphere reaches inside the head (face.head)");
+    }
+    // Each eye in an orbit open to the front: its lid shell clear of the body (162 points on
+    // the shell's sphere outside it) and nothing of the body in front of the eye (the line
+    // from the shell's front along the head's +z meets none of it).
+    const double shell = scene.eye.geometry().eyeball_radius_mm + d.eyelids->gap_mm + d.eyelids->thickness_mm;
+    const core::Vec3 forward = d.head->rotation_world_from_head.col(2);
+    for (const model::Eye* e : {&scene.eye, &*scene.second_eye}) {
+      bool clear = body_index.count_hits(e->eyeball_centre_world() + shell * forward, forward, 0.0, 1e4) == 0;
+      for (int i = 0; i <= 8 && clear; ++i)
+        for (int j = 0; j < 18 && clear; ++j) {
+          const double theta = core::pi * i / 8.0, phi = 2.0 * core::pi * j / 18.0;
+          const core::Vec3 dir(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+          clear = !body_index.inside(e->eyeball_centre_world() + shell * dir);
+        }
+      if (!clear) {
+        problems.push_back("face.head: the head's body closes over the " +
+                           std::string(e == &scene.eye ? "first" : "second") +
+                           " eye (move the eyes forward with head.eye_offset_mm, or change the head's size)");
+      }
+    }
+    if (!problems.empty()) throw core::ValidationError(problems);
+    scene.face.meshes.push_back(std::move(body));
   }
   if (d.head_mesh) {
     // The mesh placed so that its eye centre falls on the eye's: p = c + R_head R_mesh u (p_mesh - e).

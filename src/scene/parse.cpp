@@ -374,8 +374,25 @@ model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters
   return p;
 }
 
-model::PeriocularParameters parse_face(ObjectReader r) {
+model::HeadShapeParameters parse_head_shape(ObjectReader r) {
+  model::HeadShapeParameters p;
+  p.breadth_mm = r.number("breadth_mm", p.breadth_mm, {120.0, 180.0});
+  p.length_mm = r.number("length_mm", p.length_mm, {160.0, 230.0});
+  p.vertex_mm = r.number("vertex_mm", p.vertex_mm, {90.0, 140.0});
+  p.chin_mm = r.number("chin_mm", p.chin_mm, {95.0, 145.0});
+  p.nose_tip_mm = r.number("nose_tip_mm", p.nose_tip_mm, {30.0, 60.0});
+  p.nose_length_mm = r.number("nose_length_mm", p.nose_length_mm, {35.0, 60.0});
+  p.alar_width_mm = r.number("alar_width_mm", p.alar_width_mm, {25.0, 45.0});
+  p.mouth_width_mm = r.number("mouth_width_mm", p.mouth_width_mm, {35.0, 65.0});
+  p.neck_radius_mm = r.number("neck_radius_mm", p.neck_radius_mm, {40.0, 70.0});
+  p.resolution_mm = r.number("resolution_mm", p.resolution_mm, {0.5, 5.0});
+  r.finish();
+  return p;
+}
+
+model::PeriocularParameters parse_face(ObjectReader r, std::optional<model::HeadShapeParameters>& head_shape) {
   model::PeriocularParameters p;
+  if (r.has("head")) head_shape = parse_head_shape(r.object("head"));
   p.base_depth_mm = r.number("base_depth_mm", p.base_depth_mm, {0.0, 20.0});
   p.brow_height_mm = r.number("brow_height_mm", p.brow_height_mm, {8.0, 30.0});
   p.brow_prominence_mm = r.number("brow_prominence_mm", p.brow_prominence_mm, {-5.0, 15.0});
@@ -559,7 +576,9 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
   parse_render(root.object("render"), base_directory, scene);
   if (root.has("eyelids")) scene.eyelids = parse_eyelids(root.object("eyelids"), scene.eye, scene);
   if (root.has("face")) {
-    scene.face = parse_face(root.object("face"));
+    scene.face = parse_face(root.object("face"), scene.head_shape);
+    if (scene.head_shape && !(scene.head && scene.head->both_eyes))
+      problems.add("face.head: the procedural head needs both eyes; set head.eyes = \"both\"");
     if (!scene.eyelids) problems.add("face: needs eyelids (the skin is set around them); add an \"eyelids\" section");
   }
   if (root.has("head_mesh")) {

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -18,6 +19,12 @@ using Mat3 = Eigen::Matrix3d;
 constexpr double pi = std::numbers::pi;
 
 constexpr double deg_to_rad(double deg) { return deg * (pi / 180.0); }
+
+/// Hermite smoothstep: 0 below edge0, 1 beyond edge1 (either order), 3t^2 - 2t^3 between.
+inline double smoothstep(double edge0, double edge1, double x) {
+  const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
+  return t * t * (3.0 - 2.0 * t);
+}
 constexpr double rad_to_deg(double rad) { return rad * (180.0 / pi); }
 
 /// Rotation about the x, y or z axis by `angle_rad`, right-handed.

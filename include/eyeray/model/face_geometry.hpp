@@ -54,6 +54,10 @@ class MeshIndex {
   /// Smallest t in (t_min, t_max) where origin + t dir meets a triangle (dir need not be
   /// unit; t in units of |dir|), or t_max when none does.
   double first_hit(const core::Vec3& origin, const core::Vec3& dir, double t_min, double t_max) const;
+  /// How many triangles the open segment t in (t_min, t_max) crosses.
+  int count_hits(const core::Vec3& origin, const core::Vec3& dir, double t_min, double t_max) const;
+  /// Whether p lies inside the closed meshes indexed (parity, as point_inside_mesh).
+  bool inside(const core::Vec3& p) const;
   bool empty() const { return triangles_.empty(); }
 
  private:
@@ -66,6 +70,8 @@ class MeshIndex {
     int second = 0;
   };
   int build(int first, int count);
+  template <class Leaf>
+  void traverse(const core::Vec3& origin, const core::Vec3& dir, double t_min, const double& t_far, Leaf&& leaf) const;
   std::vector<Triangle> triangles_;
   std::vector<Node> nodes_;
 };

@@ -25,6 +25,7 @@
 
 #include "eyeray/model/eyelids.hpp"
 #include "eyeray/model/face_geometry.hpp"
+#include "eyeray/model/head_shape.hpp"
 
 namespace eyeray::model {
 
@@ -50,10 +51,15 @@ struct PeriocularParameters {
 
 class PeriocularSkin {
  public:
-  PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye);
+  /// `head`: with a procedural head, the skin is its face on this eye's side: it spans the
+  /// head's height field from the midline to the side, its far field the head's face shape
+  /// (head_shape.hpp). `eye_in_head_mm`: the eye's rotation centre in the head frame.
+  PeriocularSkin(const PeriocularParameters& params, const Eyelids& lids, const Eye& eye,
+                 const HeadShape* head = nullptr, const core::Vec3& eye_in_head_mm = core::Vec3::Zero());
   const PeriocularParameters& parameters() const { return params_; }
   /// Whether the world point lies behind the skin (within the height field's extent, on the
-  /// far side of it from the face's front).
+  /// far side of it from the face's front; with a head, also in front of the body's front,
+  /// whose inside is the body mesh's to tell).
   bool behind(const core::Vec3& p_world) const;
   /// The height field as a triangle mesh (skin), normals towards +z.
   TriangleMesh mesh() const;
@@ -61,7 +67,12 @@ class PeriocularSkin {
   TriangleMesh caruncle_mesh() const;
 
  private:
-  double depth(double u, double v) const;  // relative to the eye centre, head frame
+  double depth(double u, double v) const;  // relative to the eye centre, head frame; NaN: no skin there
+  double face_shape(double u, double v) const;  // the face's shape F (NaN: no skin there)
+  struct Extent {
+    double u_min, u_max, v_min, v_max;
+  };
+  Extent extent() const;
   double fissure_distance_mm(double u, double v, double* opening_mm = nullptr) const;
   PeriocularParameters params_;
   const Eyelids* lids_;
@@ -69,6 +80,8 @@ class PeriocularSkin {
   double nasal_sign_;
   core::Vec3 centre_;
   double shell_radius_mm_;
+  const HeadShape* head_;
+  core::Vec3 eye_in_head_;
 };
 
 }  // namespace eyeray::model

@@ -11,6 +11,7 @@
 #include "eyeray/model/eyelashes.hpp"
 #include "eyeray/model/eyelids.hpp"
 #include "eyeray/model/face_geometry.hpp"
+#include "eyeray/model/head_shape.hpp"
 #include "eyeray/model/led.hpp"
 #include "eyeray/model/periocular.hpp"
 #include "eyeray/render/integrator.hpp"
@@ -57,6 +58,8 @@ struct SceneDescription {
   std::optional<model::EyelashParameters> eyelashes;
   /// The periocular skin and the caruncle (docs/face.md); needs eyelids.
   std::optional<model::PeriocularParameters> face;
+  /// face.head: the procedural head around the skins (needs both eyes).
+  std::optional<model::HeadShapeParameters> head_shape;
   /// A user's head mesh instead of the procedural skin, placed so that its eye centre is the eye's.
   std::optional<HeadMeshDescription> head_mesh;
   /// The head's pose; absent: the head frame is the world frame, the eye at eye.position_mm.
@@ -96,6 +99,7 @@ struct Scene {
   std::optional<model::EyelidParameters> eyelids;
   std::optional<model::EyelashParameters> eyelashes;
   std::optional<model::PeriocularParameters> periocular;
+  std::optional<model::HeadShapeParameters> head_shape;
   /// The second eye of a head with two (head.eyes = "both").
   std::optional<model::Eye> second_eye;
   /// How many of face.hairs belong to the first eye (the rest to the second; all of them with
