@@ -464,7 +464,7 @@ TEST(CliRender, WritesEveryOutputSideBySide) {
   const CliResult r = run("render " + quote((dir / "scene.json").string()) + " -o " + quote(out.string()) +
                           " --spp 3 --seed 5 --threads 2");
   ASSERT_EQ(r.exit_code, 0) << describe(r);
-  EXPECT_EQ(entries(out), (std::vector<std::string>{"coverage.exr", "depth.exr", "image.png", "image16.png",
+  EXPECT_EQ(entries(out), (std::vector<std::string>{"coverage.exr", "depth.exr", "eyes.png", "image.png", "image16.png",
                                                     "labels.png", "normals.exr", "overlay.png", "radiance.exr",
                                                     "render.json", "truth.json"}))
       << listing(out);

@@ -58,6 +58,55 @@ TEST(TwoEyes, SecondEyeIsTheMirrorImage) {
   }
 }
 
+// The images tell the eyes apart: the eyes image (coverage.eye) is 1 over the first eye and 2
+// over the second, wherever the labels show an eye part, and 0 elsewhere; from a midline
+// camera, the pixels of each eye lie on its side of the principal point's column, and each
+// analytic pupil centre lies on its eye's pixels. Each eye has its own procedural iris.
+TEST(TwoEyes, ImagesTellTheEyesApart) {
+  const auto s = make(std::string(R"({"camera": {"position_mm": [0, -60, 600], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 35, "pixel_pitch_um": 5, "resolution_px": [800, 300]}, )") + kHead + "}");
+  const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
+  const auto cov = render::render_coverage(s.camera, tracer, s.eye.geometry().cornea_refractive_index, {}, 2);
+  const int width = s.camera.intrinsics().width_px;
+  const double cx = s.camera.intrinsics().cx_px;
+  int counts[3] = {0, 0, 0}, wrong_side = 0, unlabelled = 0;
+  for (std::size_t k = 0; k < cov.eye.size(); ++k) {
+    const int e = cov.eye[k];
+    ASSERT_LE(e, 2);
+    ++counts[e];
+    const auto l = static_cast<render::Label>(cov.label[k]);
+    const bool eye_label = l == render::Label::sclera || l == render::Label::iris || l == render::Label::pupil ||
+                           l == render::Label::cornea_other || l == render::Label::glint;
+    unlabelled += eye_label != (e > 0);
+    const double x = static_cast<double>(k % width);
+    // The right eye (the first) is at -x in the world: a camera facing the subject sees it on
+    // the image's left.
+    if (e == 1) wrong_side += x > cx;
+    if (e == 2) wrong_side += x < cx;
+  }
+  EXPECT_EQ(wrong_side, 0);
+  EXPECT_EQ(unlabelled, 0);
+  EXPECT_GT(counts[1], 1000);
+  EXPECT_GT(counts[2], 1000);
+  for (const int eye : {0, 1}) {
+    const auto t = scene::scene_ground_truth(s, eye);
+    const auto c = t.pupil.ellipse->ellipse.centre;
+    EXPECT_EQ(cov.eye[static_cast<std::size_t>(std::lround(c.y())) * width + std::lround(c.x())], eye + 1);
+  }
+  // Each eye its own iris texture: the first from the scene's seed, the second another.
+  const render::Integrator integrator(s.camera, scene::scene_eyes(s), s.leds, tracer, s.materials, s.render);
+  const render::IrisTexture first(s.materials);
+  double same_as_scene = 0.0, differ = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const double r = (i % 20 + 0.5) / 20.0, phi = 0.0314 * i;
+    same_as_scene = std::max(same_as_scene, std::abs(integrator.iris_texture(0).relative_reflectance(r, phi) -
+                                                     first.relative_reflectance(r, phi)));
+    differ += std::abs(integrator.iris_texture(1).relative_reflectance(r, phi) - first.relative_reflectance(r, phi));
+  }
+  EXPECT_EQ(same_as_scene, 0.0);
+  EXPECT_GT(differ / 200.0, 0.02);
+}
+
 // The second eye's truth against a scene holding that eye alone (a left eye at the same
 // place with the same gaze), from a frontal camera where the first eye hides nothing of it.
 TEST(TwoEyes, SecondEyesTruthEqualsTheEyeAlone) {

@@ -123,6 +123,8 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
                               scene.render.coverage_samples_per_axis);
   std::vector<std::uint16_t> labels(coverage.label.begin(), coverage.label.end());
   io::write_png_gray(add("labels.png"), width, height, 8, labels);
+  std::vector<std::uint16_t> eye_ids(coverage.eye.begin(), coverage.eye.end());
+  io::write_png_gray(add("eyes.png"), width, height, 8, eye_ids);
   std::vector<io::ExrPlane> planes;
   std::vector<std::string> names;
   for (int l = 0; l < render::label_count; ++l)
@@ -179,6 +181,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
            l[render::label_name(static_cast<render::Label>(i))] = i;
          return l;
        }()},
+      {"eyes", {{"none", 0}, {"first", 1}, {"second", 2}}},
       {"threads", options.threads},
       {"timing_s", {{"radiance", report.radiance_seconds}, {"auxiliary", report.auxiliary_seconds},
                     {"total", seconds_since(t0)}}}};

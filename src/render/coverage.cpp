@@ -39,6 +39,9 @@ ChainResult trace_chain(const RayTracer& tracer, double cornea_index, const Vec3
   ChainResult out;
   const auto hit = tracer.intersect(origin, dir);
   if (!hit) return out;
+  if (hit->surface == Surface::sclera || hit->surface == Surface::iris || hit->surface == Surface::pupil ||
+      hit->surface == Surface::cornea)
+    out.eye = hit->eye_index;
   switch (hit->surface) {
     case Surface::sclera: out.label = Label::sclera; return out;
     case Surface::led: out.label = Label::led; return out;
@@ -77,6 +80,7 @@ CoverageImage render_coverage(const model::Camera& camera, const RayTracer& trac
   for (auto& c : img.coverage) c.assign(count, 0.0f);
   img.glint.assign(count, 0.0f);
   img.label.assign(count, 0);
+  img.eye.assign(count, 0);
   const int s = samples_per_axis;
   const double weight = 1.0 / (s * s);
   const Vec3 origin = camera.position_world();
@@ -86,6 +90,7 @@ CoverageImage render_coverage(const model::Camera& camera, const RayTracer& trac
       for (int col = 0; col < region.width; ++col) {
         const int x = region.x0 + col;
         std::array<double, label_count> sum{};
+        std::array<int, 256> eye_samples{};
         double glint = 0.0;
         // The inverse at the pixel centre and its derivative start each stratum's Newton
         // iteration next to its root.
@@ -108,6 +113,7 @@ CoverageImage render_coverage(const model::Camera& camera, const RayTracer& trac
             const ChainResult r = trace_chain(tracer, cornea_index, origin, dir);
             sum[static_cast<int>(r.label)] += weight;
             if (r.glint) glint += weight;
+            if (r.eye >= 0 && r.eye < 255) ++eye_samples[r.eye];
           }
         }
         const std::size_t k = static_cast<std::size_t>(row) * region.width + col;
@@ -117,7 +123,16 @@ CoverageImage render_coverage(const model::Camera& camera, const RayTracer& trac
           if (sum[l] > sum[best]) best = l;
         }
         img.glint[k] = static_cast<float>(glint);
+        int eye = -1;
+        for (int e = 0; e < 255; ++e)
+          if (eye_samples[e] > 0 && (eye < 0 || eye_samples[e] > eye_samples[eye])) eye = e;
         img.label[k] = static_cast<std::uint8_t>(glint >= 0.5 ? static_cast<int>(Label::glint) : best);
+        // The eye only where the label is one of the eye's.
+        const auto l = static_cast<Label>(img.label[k]);
+        if (!(l == Label::sclera || l == Label::iris || l == Label::pupil || l == Label::cornea_other ||
+              l == Label::glint))
+          eye = -1;
+        img.eye[k] = static_cast<std::uint8_t>(eye + 1);
       }
     }
   });

@@ -197,11 +197,17 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       tracer_(tracer),
       materials_(materials),
       settings_(settings),
-      iris_texture_(materials),
       sclera_(materials.sclera_albedo, materials.tear_film_index),
       skin_(materials.skin_albedo, 1.0),
       hair_(materials.eyelash_albedo, 1.0),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
+  // Each eye its own procedural iris: the first from iris_texture_seed, the others from
+  // seeds mixed from it (an iris image is shared).
+  for (std::size_t k = 0; k < eyes_.size(); ++k) {
+    MaterialParameters m = materials;
+    if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
+    iris_textures_.emplace_back(m);
+  }
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
   for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
@@ -418,7 +424,7 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
     const Vec3 p_eye = eye.to_eye(hit.point);
     const double s = iris_texture_radius(hit.iris_radius_mm, g.pupil_radius_mm, g.iris_radius_mm);
     albedo = std::min(1.0, materials_.iris_albedo *
-                               iris_texture_.relative_reflectance(s, std::atan2(p_eye.y(), p_eye.x())));
+                               iris_textures_[hit.eye_index].relative_reflectance(s, std::atan2(p_eye.y(), p_eye.x())));
   }
   double radiance = 0.0;
   // The LEDs through the cornea: manifold next-event estimation, itself subject to roulette

@@ -34,6 +34,7 @@ const char* label_name(Label label);
 struct ChainResult {
   Label label = Label::background;
   bool glint = false;  ///< the corneal reflection of this ray meets an LED
+  int eye = -1;        ///< for the eye's labels (sclera .. cornea_other, and the glint): which eye
 };
 
 /// Follows a camera ray: the first surface, and at the cornea both the refracted ray (for
@@ -53,6 +54,10 @@ struct CoverageImage {
   std::vector<float> glint;          ///< fraction of the pixel whose reflection meets an LED
   /// The label of largest coverage, or Label::glint where the glint coverage is >= 0.5.
   std::vector<std::uint8_t> label;
+  /// Which eye the pixel shows where its label is one of the eye's (sclera, iris, pupil,
+  /// cornea_other, glint): 1 + the index of the eye (0 the first, 1 the second) that most of
+  /// its samples on an eye meet; 0 elsewhere.
+  std::vector<std::uint8_t> eye;
   float at(Label l, int x, int y) const {
     return coverage[static_cast<int>(l)][(y - region.y0) * region.width + (x - region.x0)];
   }

@@ -123,6 +123,8 @@ class Integrator {
   const RenderSettings& settings() const { return settings_; }
   /// The number of shading samples per pixel in effect.
   int shading_samples() const;
+  /// The iris texture of eye `eye_index` (each eye draws its own procedural iris).
+  const IrisTexture& iris_texture(int eye_index) const { return iris_textures_.at(static_cast<std::size_t>(eye_index)); }
 
  private:
   struct PixelCache;
@@ -145,7 +147,7 @@ class Integrator {
   RenderSettings settings_;
   std::vector<BoundingSphere> bounds_;
   std::vector<BoundingSphere> specular_bounds_;  ///< the eye's and the LEDs' balls
-  IrisTexture iris_texture_;
+  std::vector<IrisTexture> iris_textures_;  ///< per eye: the second draws its own procedural iris
   CoatedDiffuse sclera_;
   CoatedDiffuse skin_;
   CoatedDiffuse hair_;
