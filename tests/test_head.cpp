@@ -46,10 +46,34 @@ std::string camera_at(const std::string& position, const std::string& look_at = 
 }
 
 TEST(Head, BodyMeshIsClosedAndConsistentlyOriented) {
-  for (const double breadth : {150.0, 130.0}) {
+  struct Case {
+    const char* name;
     model::HeadShapeParameters p;
-    p.breadth_mm = breadth;
-    const model::HeadShape head(p, {Vec3(-31, 0, 0), Vec3(31, 0, 0)}, 12.0);
+  };
+  std::vector<Case> cases;
+  cases.push_back({"defaults", {}});
+  {
+    model::HeadShapeParameters p;
+    p.breadth_mm = 120.0;
+    p.neck_radius_mm = 70.0;  // the neck wider than the cranium
+    cases.push_back({"narrow head, wide neck", p});
+  }
+  {
+    model::HeadShapeParameters p;
+    p.breadth_mm = 180.0;
+    p.length_mm = 160.0;
+    p.vertex_mm = 90.0;
+    p.resolution_mm = 2.0;
+    cases.push_back({"short, broad, low, fine grid", p});
+  }
+  {
+    model::HeadShapeParameters p;
+    p.chin_mm = 145.0;
+    p.resolution_mm = 5.0;
+    cases.push_back({"long chin, coarse grid", p});
+  }
+  for (const auto& c : cases) {
+    const model::HeadShape head(c.p, {Vec3(-31, 0, 0), Vec3(31, 0, 0)}, 12.0);
     const auto m = head.body_mesh(eyeray::core::Mat3::Identity(), Vec3::Zero());
     // Every directed edge once, and its reverse once: closed, two-manifold along every edge,
     // with neighbouring triangles turned the same way.
@@ -61,16 +85,29 @@ TEST(Head, BodyMeshIsClosedAndConsistentlyOriented) {
       const auto reverse = directed.find({edge.second, edge.first});
       bad += count != 1 || reverse == directed.end() || reverse->second != 1;
     }
-    EXPECT_EQ(bad, 0) << breadth;
+    EXPECT_EQ(bad, 0) << c.name;
     EXPECT_GT(m.triangles.size(), 10000u);
-    // Outward: the signed distance is positive just outside each vertex along its normal,
-    // negative just inside.
-    int inward = 0;
-    for (std::size_t v = 0; v < m.positions.size(); v += 17) {
-      inward += head.body_signed_distance(m.positions[v] + 0.3 * m.normals[v]) <= 0.0;
-      inward += head.body_signed_distance(m.positions[v] - 0.3 * m.normals[v]) >= 0.0;
+    // Outward by winding: each triangle's normal from its vertices' order points the way the
+    // signed distance grows (its gradient by central differences at the centroid); slivers
+    // of marching tetrahedra where the surface grazes a grid point (below 0.01 mm^2, too
+    // small to see) may lie either way.
+    int flipped = 0;
+    for (const auto& t : m.triangles) {
+      const Vec3 n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+      const Vec3 c3 = (m.positions[t[0]] + m.positions[t[1]] + m.positions[t[2]]) / 3.0;
+      Vec3 g;
+      for (int a = 0; a < 3; ++a)
+        g[a] = head.body_signed_distance(c3 + 1e-3 * Vec3::Unit(a)) - head.body_signed_distance(c3 - 1e-3 * Vec3::Unit(a));
+      flipped += n.dot(g) <= 0.0 && 0.5 * n.norm() >= 0.01;
     }
-    EXPECT_EQ(inward, 0) << breadth;
+    EXPECT_EQ(flipped, 0) << c.name << " of " << m.triangles.size();
+    // And the vertex normals (the gradient) agree with the winding around them.
+    int inward = 0;
+    for (const auto& t : m.triangles) {
+      const Vec3 n = (m.positions[t[1]] - m.positions[t[0]]).cross(m.positions[t[2]] - m.positions[t[0]]);
+      for (const int v : t) inward += n.dot(m.normals[v]) <= 0.0;
+    }
+    EXPECT_LT(inward, static_cast<int>(m.triangles.size() / 1000)) << c.name;
   }
 }
 
@@ -138,10 +175,21 @@ TEST(Head, FaceEdgesLieInsideTheBody) {
 // outer side (Embree's geometric normal against the ray): no edge of the face shows its back,
 // and nothing of the body's inside is seen. The head fills much of each view.
 TEST(Head, EveryViewSeesOnlyOuterSurfaces) {
-  const std::string positions[] = {"[0, -20, 600]", "[420, 0, 400]", "[-600, 0, -60]", "[0, 0, -700]",
-                                   "[0, 450, 300]", "[0, -450, 300]", "[-300, -200, 450]"};
-  for (const auto& position : positions) {
-    const auto s = make_scene(head_scene(camera_at(position)));
+  struct View {
+    std::string position, face, offset;
+  };
+  std::vector<View> views;
+  for (const char* position : {"[0, -20, 600]", "[420, 0, 400]", "[-600, 0, -60]", "[0, 0, -700]", "[0, 450, 300]",
+                               "[0, -450, 300]", "[-300, -200, 450]"})
+    views.push_back({position, R"({"head": {}})", "[-31, 0, 0]"});
+  // An extreme head (short, broad, low, the eyes far apart and forward) from three sides.
+  for (const char* position : {"[0, -20, 600]", "[-600, 0, -60]", "[-300, -200, 450]"})
+    views.push_back({position, R"({"head": {"breadth_mm": 180, "length_mm": 160, "vertex_mm": 90, "chin_mm": 145}})",
+                     "[-45, 5, 4]"});
+  for (const auto& v : views) {
+    auto json = head_scene(camera_at(v.position), v.face);
+    json.replace(json.find(R"("eyes": "both")"), 14, R"("eyes": "both", "eye_offset_mm": )" + v.offset);
+    const auto s = make_scene(json);
     const render::RayTracer tracer(scene::scene_eyes(s), s.leds, s.face);
     const auto& in = s.camera.intrinsics();
     int hits = 0, backs = 0;
@@ -156,8 +204,8 @@ TEST(Head, EveryViewSeesOnlyOuterSurfaces) {
         ++hits;
         backs += hit->geometric_normal.dot(d) >= 0.0;
       }
-    EXPECT_EQ(backs, 0) << position << ": " << backs << " of " << hits;
-    EXPECT_GT(hits, in.width_px * in.height_px / 5) << position;
+    EXPECT_EQ(backs, 0) << v.position << " " << v.face << ": " << backs << " of " << hits;
+    EXPECT_GT(hits, in.width_px * in.height_px / 5) << v.position;
   }
 }
 
@@ -244,10 +292,28 @@ TEST(Head, BadHeadsAreRefused) {
   EXPECT_TRUE(has(refusal_messages(head_scene(camera, R"({"head": {"ears": true}})")), "face.head.ears"));
   const auto wide = refusal_messages(head_scene(camera, R"({"head": {"breadth_mm": 300}})"));
   EXPECT_TRUE(has(wide, "face.head.breadth_mm") && has(wide, "300"));
-  // Eyes sunk into the skull; the camera inside the head.
-  auto sunk = head_scene(camera);
-  sunk.replace(sunk.find(R"("eyes": "both")"), 14, R"("eyes": "both", "eye_offset_mm": [-31, 0, -45])");
-  EXPECT_TRUE(has(refusal_messages(sunk, true), "closes over the first eye"));
+  // Eyes sunk into the skull, off the eyes' level or beside the head; the camera inside
+  // the head; an LED's sphere partly inside it.
+  auto with_offset = [&](const std::string& offset) {
+    auto json = head_scene(camera);
+    json.replace(json.find(R"("eyes": "both")"), 14, R"("eyes": "both", "eye_offset_mm": )" + offset);
+    return json;
+  };
+  for (const char* offset : {"[-31, 0, -10]", "[-31, -40, 0]", "[-60, 0, 0]", "[-15, 0, 0]"})
+    EXPECT_TRUE(has(refusal_messages(with_offset(offset)), "head.eye_offset_mm")) << offset;
+  EXPECT_TRUE(refusal_messages(with_offset("[-31, 0, -5]"), true).empty());
+  EXPECT_TRUE(refusal_messages(with_offset("[-47, 10, 5]"), true).empty());
+  const model::HeadShape shape(model::HeadShapeParameters{}, {Vec3(-31, 0, 0), Vec3(31, 0, 0)}, 12.0);
+  double top = 150.0;  // the top of the head above the cranium's centre, by bisection on the distance
+  for (double lo = 20.0, hi = 150.0; hi - lo > 1e-6; top = 0.5 * (lo + hi))
+    (shape.body_signed_distance(Vec3(0, 0.5 * (lo + hi), -92.5)) < 0.0 ? lo : hi) = 0.5 * (lo + hi);
+  auto with_led = [&](double above_mm) {
+    auto json = head_scene(camera);
+    json.replace(json.find("[-40, -60, 600]"), 15, "[0, " + std::to_string(top + above_mm) + ", -92.5]");
+    return json;
+  };
+  EXPECT_TRUE(has(refusal_messages(with_led(2.0), true), "the LED's sphere reaches inside the head"));
+  EXPECT_TRUE(refusal_messages(with_led(3.5), true).empty());
   const auto inside = refusal_messages(head_scene(camera_at("[0, 20, -100]", "[0, 20, 600]")), true);
   EXPECT_TRUE(has(inside, "camera.position_mm") && has(inside, "inside the head")) << (inside.empty() ? "" : inside[0]);
   // The defaults build.

@@ -69,7 +69,11 @@ double profile(const std::vector<std::array<double, 2>>& pts, double y) {
 }  // namespace
 
 HeadShape::HeadShape(const HeadShapeParameters& params, std::vector<Vec3> eye_centres_head, double eyeball_radius_mm)
-    : params_(params), eyes_(std::move(eye_centres_head)), orbit_radius_mm_(eyeball_radius_mm + 4.0) {
+    : params_(params),
+      eyes_(std::move(eye_centres_head)),
+      orbit_radius_mm_(eyeball_radius_mm + 4.0),
+      // The orbits' rims rounded over at least two grid steps, so that the mesh resolves them.
+      orbit_fillet_mm_(std::max(4.0, 2.0 * params.resolution_mm)) {
   const auto& p = params_;
   // The cranium: its front 5 mm before the eyes' centres, level with y = 20 mm; its top at
   // the vertex.
@@ -95,7 +99,7 @@ double HeadShape::signed_distance(const Vec3& p, bool orbits) const {
   const double neck = (p - (neck_top_ - Vec3(0.0, t, 0.0))).norm() - params_.neck_radius_mm;
   double d = smooth_union(smooth_union(skull, jaw, 20.0), neck, 25.0);
   if (orbits)
-    for (const Vec3& e : eyes_) d = smooth_subtract(d, (p - e).norm() - orbit_radius_mm_, 4.0);
+    for (const Vec3& e : eyes_) d = smooth_subtract(d, (p - e).norm() - orbit_radius_mm_, orbit_fillet_mm_);
   return d;
 }
 
@@ -199,11 +203,20 @@ TriangleMesh HeadShape::body_mesh(const core::Mat3& R, const Vec3& origin) const
   // interpolated signed distance: one triangle or two. Vertices on grid edges are shared, so
   // the mesh is closed; normals are the distance's gradient (central differences).
   const double h = params_.resolution_mm;
-  const Vec3 lo(-skull_axes_.x() - 2.0 * h, neck_top_.y() - neck_length_mm_ - params_.neck_radius_mm - 2.0 * h,
-                std::min(skull_centre_.z() - skull_axes_.z(), neck_top_.z() - params_.neck_radius_mm) - 2.0 * h);
-  const Vec3 hi(skull_axes_.x() + 2.0 * h, skull_centre_.y() + skull_axes_.y() + 2.0 * h,
-                std::max({skull_centre_.z() + skull_axes_.z(), jaw_centre_.z() + jaw_axes_.z(),
-                          face_block_centre_.z() + face_block_axes_.z()}) + 2.0 * h);
+  // The box: every component's, widened by the most the smooth unions can add (k / 4 for
+  // each of the fillets of 20, 25 and 10 mm) and two grid steps; the grid's outer layer is
+  // then outside the body (checked below), so the surface closes inside it.
+  Vec3 lo = skull_centre_ - skull_axes_, hi = skull_centre_ + skull_axes_;
+  for (const auto& [c, a] : {std::pair{jaw_centre_, jaw_axes_}, std::pair{face_block_centre_, face_block_axes_}}) {
+    lo = lo.cwiseMin(c - a);
+    hi = hi.cwiseMax(c + a);
+  }
+  const double r = params_.neck_radius_mm;
+  lo = lo.cwiseMin(neck_top_ - Vec3(r, neck_length_mm_ + r, r));
+  hi = hi.cwiseMax(neck_top_ + Vec3(r, r, r));
+  const double margin = (20.0 + 25.0 + 10.0) / 4.0 + 2.0 * h;
+  lo -= Vec3::Constant(margin);
+  hi += Vec3::Constant(margin);
   // (The grid is offset by irrational fractions of a step, so that no grid point falls on
   // the surface of a component with round sizes, where the cut would degenerate.)
   const Vec3 lo_grid = lo - h * Vec3(0.1234567, 0.2345678, 0.3456789);
@@ -222,6 +235,8 @@ TriangleMesh HeadShape::body_mesh(const core::Mat3& R, const Vec3& origin) const
         // Zero counts as outside; a value of exactly zero is moved off it.
         const float d = static_cast<float>(body_signed_distance(point(index(i, j, k))));
         f[index(i, j, k)] = d == 0.0f ? 1e-6f : d;
+        const bool outer = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
+        if (outer && d <= 0.0f) throw std::logic_error("HeadShape::body_mesh: the body reaches its box");
       }
   TriangleMesh m;
   std::unordered_map<std::uint64_t, int> edge_vertex;
@@ -278,24 +293,44 @@ TriangleMesh HeadShape::body_mesh(const core::Mat3& R, const Vec3& origin) const
       }
   if (m.triangles.empty()) throw std::logic_error("HeadShape::body_mesh: no surface");
   // Each vertex moved onto the surface (Newton steps along the gradient, each at most a tenth
-  // of the grid: the linear interpolation misses the surface where the distance bends), its
-  // normal the gradient there.
+  // of the grid, in all at most 0.3 of it: the linear interpolation misses the surface where
+  // the distance bends). A vertex whose move would turn one of its triangles over (where a
+  // fillet is finer than the grid) keeps its interpolated place. Normals: the gradient.
   auto gradient = [&](const Vec3& p) {
     constexpr double e = 1e-3;
     Vec3 g;
     for (int a = 0; a < 3; ++a) g[a] = (body_signed_distance(p + e * Vec3::Unit(a)) - body_signed_distance(p - e * Vec3::Unit(a))) / (2 * e);
     return g;
   };
-  m.normals.resize(m.positions.size());
+  const std::vector<Vec3> interpolated = m.positions;
   for (std::size_t v = 0; v < m.positions.size(); ++v) {
-    Vec3 p = m.positions[v];
+    Vec3 p = interpolated[v];
     for (int it = 0; it < 8; ++it) {
       const Vec3 g = gradient(p);
       const double step = std::clamp(body_signed_distance(p) / std::max(g.squaredNorm(), 1e-6), -0.1 * h, 0.1 * h);
       p -= step * g;
     }
-    m.normals[v] = R * gradient(p).normalized();
-    m.positions[v] = origin + R * p;
+    const Vec3 move = p - interpolated[v];
+    m.positions[v] = interpolated[v] + (move.norm() > 0.3 * h ? Vec3(0.3 * h * move.normalized()) : move);
+  }
+  auto normal_of = [](const std::vector<Vec3>& q, const std::array<int, 3>& t) {
+    return Vec3((q[t[1]] - q[t[0]]).cross(q[t[2]] - q[t[0]]));
+  };
+  for (int pass = 0; pass < 4; ++pass) {
+    bool reverted = false;
+    for (const auto& t : m.triangles)
+      if (normal_of(m.positions, t).dot(normal_of(interpolated, t)) <= 0.0)
+        for (const int v : t)
+          if (m.positions[v] != interpolated[v]) {
+            m.positions[v] = interpolated[v];
+            reverted = true;
+          }
+    if (!reverted) break;
+  }
+  m.normals.resize(m.positions.size());
+  for (std::size_t v = 0; v < m.positions.size(); ++v) {
+    m.normals[v] = R * gradient(m.positions[v]).normalized();
+    m.positions[v] = origin + R * m.positions[v];
   }
   m.parts.assign(m.triangles.size(), MeshPart::skin);
   return m;

@@ -206,28 +206,38 @@ Scene build_scene(const SceneDescription& d) {
     std::vector<std::string> problems;
     if (body_index.inside(scene.camera.position_world()))
       problems.push_back("camera.position_mm = " + show_vec3(scene.camera.position_world()) + ": inside the head (face.head)");
+    const core::Mat3 Rt = d.head->rotation_world_from_head.transpose();
+    auto to_head = [&](const core::Vec3& p) { return core::Vec3(Rt * (p - d.head->position_mm)); };
     for (std::size_t i = 0; i < scene.leds.size(); ++i) {
+      // The sphere clear of the body: its centre's distance to it (the body's signed
+      // distance, within a mesh's chord of the mesh's) at least the radius plus 0.2 mm.
       const auto& led = scene.leds[i];
-      bool inside = body_index.inside(led.position_world());
-      for (int a = 0; a < 3 && !inside; ++a)
-        for (const double sign : {-1.0, 1.0})
-          inside = inside || body_index.inside(led.position_world() + sign * led.parameters().radius_mm * core::Vec3::Unit(a));
-      if (inside)
+      if (body_index.inside(led.position_world()) ||
+          head->body_signed_distance(to_head(led.position_world())) < led.parameters().radius_mm + 0.2)
         problems.push_back("leds[" + std::to_string(i) + "].position_mm = " + show_vec3(led.position_world()) +
                            ": the LED's sphere reaches inside the head (face.head)");
     }
-    // Each eye in an orbit open to the front: its lid shell clear of the body (162 points on
-    // the shell's sphere outside it) and nothing of the body in front of the eye (the line
-    // from the shell's front along the head's +z meets none of it).
-    const double shell = scene.eye.geometry().eyeball_radius_mm + d.eyelids->gap_mm + d.eyelids->thickness_mm;
+    // Each eye in an orbit open to the front: the lid shell's sphere clear of the body (162
+    // points on it outside it), and nothing of the body in front of the eye's surface within
+    // the canthi's reach (the lines along the head's +z from 145 points of the eyeball's
+    // sphere within 63 degrees of +z meet none of it).
+    const double eyeball = scene.eye.geometry().eyeball_radius_mm;
+    const double shell = eyeball + d.eyelids->gap_mm + d.eyelids->thickness_mm;
     const core::Vec3 forward = d.head->rotation_world_from_head.col(2);
+    const core::Vec3 side = d.head->rotation_world_from_head.col(0), up = d.head->rotation_world_from_head.col(1);
     for (const model::Eye* e : {&scene.eye, &*scene.second_eye}) {
-      bool clear = body_index.count_hits(e->eyeball_centre_world() + shell * forward, forward, 0.0, 1e4) == 0;
+      bool clear = true;
       for (int i = 0; i <= 8 && clear; ++i)
         for (int j = 0; j < 18 && clear; ++j) {
           const double theta = core::pi * i / 8.0, phi = 2.0 * core::pi * j / 18.0;
           const core::Vec3 dir(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
           clear = !body_index.inside(e->eyeball_centre_world() + shell * dir);
+        }
+      for (int i = 0; i <= 8 && clear; ++i)
+        for (int j = 0; j < (i == 0 ? 1 : 18) && clear; ++j) {
+          const double theta = core::deg_to_rad(63.0) * i / 8.0, phi = 2.0 * core::pi * j / 18.0;
+          const core::Vec3 dir = std::cos(theta) * forward + std::sin(theta) * (std::cos(phi) * side + std::sin(phi) * up);
+          clear = body_index.count_hits(e->eyeball_centre_world() + eyeball * dir, forward, 0.0, 1e4) == 0;
         }
       if (!clear) {
         problems.push_back("face.head: the head's body closes over the " +

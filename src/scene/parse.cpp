@@ -385,7 +385,7 @@ model::HeadShapeParameters parse_head_shape(ObjectReader r) {
   p.alar_width_mm = r.number("alar_width_mm", p.alar_width_mm, {25.0, 45.0});
   p.mouth_width_mm = r.number("mouth_width_mm", p.mouth_width_mm, {35.0, 65.0});
   p.neck_radius_mm = r.number("neck_radius_mm", p.neck_radius_mm, {40.0, 70.0});
-  p.resolution_mm = r.number("resolution_mm", p.resolution_mm, {0.5, 5.0});
+  p.resolution_mm = r.number("resolution_mm", p.resolution_mm, {1.0, 5.0});
   r.finish();
   return p;
 }
@@ -579,6 +579,15 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     scene.face = parse_face(root.object("face"), scene.head_shape);
     if (scene.head_shape && !(scene.head && scene.head->both_eyes))
       problems.add("face.head: the procedural head needs both eyes; set head.eyes = \"both\"");
+    if (scene.head_shape && scene.head) {
+      // The eyes where the head's face is made for them: beside the nose, inside the face's
+      // sides (20 mm of skin beyond each eye's centre), level with the head's origin.
+      const Vec3 o = scene.head->eye_offset_mm;
+      const double x_max = 0.45 * scene.head_shape->breadth_mm - 20.0;
+      if (!(std::abs(o.x()) >= 20.0 && std::abs(o.x()) <= x_max && std::abs(o.y()) <= 10.0 && std::abs(o.z()) <= 5.0))
+        problems.add("head.eye_offset_mm = " + show_vec3(o) + ": with face.head, |x| must lie in [20, " + num(x_max) +
+                     "] (0.45 face.head.breadth_mm - 20), |y| <= 10 and |z| <= 5");
+    }
     if (!scene.eyelids) problems.add("face: needs eyelids (the skin is set around them); add an \"eyelids\" section");
   }
   if (root.has("head_mesh")) {

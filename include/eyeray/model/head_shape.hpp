@@ -79,7 +79,7 @@ class HeadShape {
   std::optional<double> front_z(double x_mm, double y_mm, bool orbits, double level) const;
   HeadShapeParameters params_;
   std::vector<core::Vec3> eyes_;
-  double orbit_radius_mm_;
+  double orbit_radius_mm_, orbit_fillet_mm_;
   core::Vec3 skull_centre_, skull_axes_, jaw_centre_, jaw_axes_, face_block_centre_, face_block_axes_, neck_top_;
   double neck_length_mm_;
 };
