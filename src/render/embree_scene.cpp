@@ -224,6 +224,7 @@ struct RayTracer::Impl {
   std::string error;  // the first error Embree reported
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  RTCScene eye_scene = nullptr;  // the eyes and the LEDs alone
   SceneData data;
   unsigned eye_geometry_id = 0;
   std::vector<unsigned> mesh_geometry_ids;  // Embree id of each triangle mesh, in order
@@ -304,6 +305,18 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
   rtcCommitGeometry(geometry);
   impl_->eye_geometry_id = rtcAttachGeometry(impl_->scene, geometry);
   rtcReleaseGeometry(geometry);
+  // The same user primitives in a scene of their own.
+  impl_->eye_scene = rtcNewScene(impl_->device);
+  RTCGeometry eye_only = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
+  rtcSetGeometryUserPrimitiveCount(eye_only, static_cast<unsigned>(d.primitives.size()));
+  rtcSetGeometryUserData(eye_only, &impl_->data);
+  rtcSetGeometryBoundsFunction(eye_only, bounds_callback, nullptr);
+  rtcSetGeometryIntersectFunction(eye_only, intersect_callback);
+  rtcSetGeometryOccludedFunction(eye_only, occluded_callback);
+  rtcCommitGeometry(eye_only);
+  rtcAttachGeometry(impl_->eye_scene, eye_only);
+  rtcReleaseGeometry(eye_only);
+  rtcCommitScene(impl_->eye_scene);
   // Bounding balls: the eyeball sphere (sclera, iris and pupil lie on or inside it), a ball
   // around the corneal cap (centred on the limbus circle's centre, reaching the limbus and
   // the apex: sqrt(rho_l^2 + (z_apex - z_l)^2)), each LED's sphere and each mesh's ball
@@ -395,6 +408,7 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
 }
 
 RayTracer::~RayTracer() {
+  if (impl_->eye_scene) rtcReleaseScene(impl_->eye_scene);
   if (impl_->scene) rtcReleaseScene(impl_->scene);
   if (impl_->device) rtcReleaseDevice(impl_->device);
 }
@@ -482,6 +496,22 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
     h.normal = n.normalized();
     return h;
   }
+  if (ctx.best_primitive < 0) return std::nullopt;
+  return complete_hit(impl_->data, ctx);
+}
+
+bool RayTracer::has_face() const { return impl_->data.has_meshes; }
+
+std::optional<SurfaceHit> RayTracer::intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min,
+                                                             double t_max) const {
+  QueryContext ctx = make_context(origin, dir, t_min, t_max);
+  RTCRayHit rayhit;
+  // tnear 0 as in a scene without meshes: the callbacks apply t_min in double precision.
+  fill_ray(rayhit.ray, origin, dir, t_min, false);
+  rayhit.ray.tfar = static_cast<float>(std::min(t_max, 3.0e38));
+  rayhit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rayhit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->eye_scene, &ctx.base, &rayhit);
   if (ctx.best_primitive < 0) return std::nullopt;
   return complete_hit(impl_->data, ctx);
 }

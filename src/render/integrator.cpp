@@ -208,6 +208,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
     iris_textures_.emplace_back(m);
   }
+  face_first_test_ = settings.skip_empty_pixels && settings.background_radiance == 0.0 && tracer.has_face();
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
   for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
@@ -218,7 +219,18 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
   double radiance = 0.0;
   for (; st.events < max_events; ++st.events) {
     if (beta == 0.0) return radiance;
-    const auto hit = tracer_.intersect(origin, d);
+    std::optional<SurfaceHit> hit;
+    if (face_first_test_ && !st.shade_diffuse && !st.inside) {
+      // A sample that shades nothing diffuse gains only from the eyes and the LEDs: the face
+      // (uncoated skin and hair) and the black background give it exactly 0. So the eyes and
+      // LEDs alone are searched first (a few primitives), and the face only for whether it
+      // lies before their hit (an any-hit query): exactly the outcome of the full search.
+      // (With a face only, and a black background; part of skip_empty_pixels.)
+      hit = tracer_.intersect_eyes_and_leds(origin, d);
+      if (!hit || tracer_.occluded(origin, d, 1e-7, hit->t)) return radiance;
+    } else {
+      hit = tracer_.intersect(origin, d);
+    }
     if (!hit) {
       // Inside the eye every ray meets a surface; outside, it sees the environment.
       if (!st.inside) radiance += beta * settings_.background_radiance;
@@ -326,6 +338,8 @@ static bool roulette_bounce(double& beta, double scale, core::Pcg32& rng) {
 
 double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double beta, PathState st,
                                 core::Pcg32& rng, const CoatedDiffuse& material) const {
+  // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
+  if (!st.shade_diffuse && material.coat_index() == 1.0) return 0.0;
   // Skin and hair (single-precision triangles and curves) spawn their rays a little off the
   // surface, on the side the ray came from; the eye's analytic surfaces are exact and need no
   // offset.

@@ -39,8 +39,10 @@ struct RenderSettings {
   /// Pixels whose whole bundle of camera rays misses the scene's bounding balls are set to
   /// the background without tracing; and with a black background, a pixel whose bundle
   /// misses the eye and the LEDs (it sees only the diffuse face) traces only its shading
-  /// samples, since the others add exactly 0. Both exact: the same sum, bit for bit. Off
-  /// only to test exactly that.
+  /// samples, since the others add exactly 0; and with a face and a black background, the
+  /// samples that shade nothing diffuse search the eyes and LEDs first and the face only for
+  /// whether it lies before them (any-hit). All exact: the same sum, bit for bit. Off only
+  /// to test exactly that.
   bool skip_empty_pixels = true;
   /// Russian roulette (on faint branches, bounces and the pupil's faint MNEE). Off only to
   /// test that it is unbiased.
@@ -152,6 +154,7 @@ class Integrator {
   CoatedDiffuse skin_;
   CoatedDiffuse hair_;
   SkinDetail skin_detail_;
+  bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)
 };
 
 /// Per-pixel first-hit geometry along the pinhole ray through the pixel centre: depth (the

@@ -61,6 +61,13 @@ class RayTracer {
   /// The first surface along origin + t dir (dir unit) with t in (t_min, t_max).
   std::optional<SurfaceHit> intersect(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
                                       double t_max = 1e30) const;
+  /// The nearest hit on the eyes and the LEDs alone (the face left out): the same hit as
+  /// intersect() gives where nothing of the face lies before it (the eyes' and LEDs' own
+  /// scene, with the same double-precision primitives).
+  /// Whether the scene holds any of the face (meshes or hairs).
+  bool has_face() const;
+  std::optional<SurfaceHit> intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
+                                                    double t_max = 1e30) const;
   /// Balls (centre, radius; world, mm) that together contain every surface of the scene.
   struct Ball {
     Vec3 centre;
