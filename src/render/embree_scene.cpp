@@ -296,26 +296,22 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
   // (Embree's robust mode; no slower in the benchmarks).
   rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
 
-  RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
-  rtcSetGeometryUserPrimitiveCount(geometry, static_cast<unsigned>(d.primitives.size()));
-  rtcSetGeometryUserData(geometry, &impl_->data);
-  rtcSetGeometryBoundsFunction(geometry, bounds_callback, nullptr);
-  rtcSetGeometryIntersectFunction(geometry, intersect_callback);
-  rtcSetGeometryOccludedFunction(geometry, occluded_callback);
-  rtcCommitGeometry(geometry);
-  impl_->eye_geometry_id = rtcAttachGeometry(impl_->scene, geometry);
-  rtcReleaseGeometry(geometry);
-  // The same user primitives in a scene of their own.
+  // The eyes' and LEDs' user primitives, in the scene and again in a scene of their own.
+  auto attach_user_primitives = [&](RTCScene target) {
+    RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geometry, static_cast<unsigned>(d.primitives.size()));
+    rtcSetGeometryUserData(geometry, &impl_->data);
+    rtcSetGeometryBoundsFunction(geometry, bounds_callback, nullptr);
+    rtcSetGeometryIntersectFunction(geometry, intersect_callback);
+    rtcSetGeometryOccludedFunction(geometry, occluded_callback);
+    rtcCommitGeometry(geometry);
+    const unsigned id = rtcAttachGeometry(target, geometry);
+    rtcReleaseGeometry(geometry);
+    return id;
+  };
+  impl_->eye_geometry_id = attach_user_primitives(impl_->scene);
   impl_->eye_scene = rtcNewScene(impl_->device);
-  RTCGeometry eye_only = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
-  rtcSetGeometryUserPrimitiveCount(eye_only, static_cast<unsigned>(d.primitives.size()));
-  rtcSetGeometryUserData(eye_only, &impl_->data);
-  rtcSetGeometryBoundsFunction(eye_only, bounds_callback, nullptr);
-  rtcSetGeometryIntersectFunction(eye_only, intersect_callback);
-  rtcSetGeometryOccludedFunction(eye_only, occluded_callback);
-  rtcCommitGeometry(eye_only);
-  rtcAttachGeometry(impl_->eye_scene, eye_only);
-  rtcReleaseGeometry(eye_only);
+  attach_user_primitives(impl_->eye_scene);
   rtcCommitScene(impl_->eye_scene);
   // Bounding balls: the eyeball sphere (sclera, iris and pupil lie on or inside it), a ball
   // around the corneal cap (centred on the limbus circle's centre, reaching the limbus and
