@@ -52,6 +52,8 @@ add_library(eyeray
   src/render/cornea_lighting.cpp
   src/render/iris_texture.cpp
   src/render/skin_detail.cpp
+  src/sensor/random_variates.cpp
+  src/sensor/sensor.cpp
   src/render/materials.cpp
   src/render/integrator.cpp
   src/pipeline/render_job.cpp

@@ -9,6 +9,7 @@
 #include "eyeray/core/rng.hpp"
 #include "eyeray/core/sobol.hpp"
 #include "eyeray/render/sampling.hpp"
+#include "statistics.hpp"
 
 namespace {
 
@@ -16,65 +17,10 @@ using eyeray::core::Pcg32;
 using eyeray::core::Vec2;
 using eyeray::core::Vec3;
 using namespace eyeray::render;
+using eyeray::test_statistics::chi_square_p;
 
 constexpr int kTests = 14;                       // chi-square tests in this file
 constexpr double kAlpha = 0.01 / kTests;         // family-wise 1 % (Bonferroni)
-
-// Regularised upper incomplete gamma Q(a, x) (series / continued fraction, Numerical
-// Recipes 6.2): the chi-square p-value is Q(dof / 2, chi2 / 2).
-double gamma_q(double a, double x) {
-  if (x <= 0.0) return 1.0;
-  const double gln = std::lgamma(a);
-  if (x < a + 1.0) {
-    double sum = 1.0 / a, del = sum, ap = a;
-    for (int n = 0; n < 10000; ++n) {
-      ap += 1.0;
-      del *= x / ap;
-      sum += del;
-      if (std::abs(del) < std::abs(sum) * 1e-15) break;
-    }
-    return 1.0 - sum * std::exp(-x + a * std::log(x) - gln);
-  }
-  double b = x + 1.0 - a, c = 1.0 / 1e-300, d = 1.0 / b, h = d;
-  for (int i = 1; i < 10000; ++i) {
-    const double an = -i * (i - a);
-    b += 2.0;
-    d = an * d + b;
-    if (std::abs(d) < 1e-300) d = 1e-300;
-    c = b + an / c;
-    if (std::abs(c) < 1e-300) c = 1e-300;
-    d = 1.0 / d;
-    const double del = d * c;
-    h *= del;
-    if (std::abs(del - 1.0) < 1e-15) break;
-  }
-  return std::exp(-x + a * std::log(x) - gln) * h;
-}
-
-/// Pearson's test of observed counts against expected probabilities; bins with expected
-/// count below 5 are pooled. Returns the p-value.
-double chi_square_p(const std::vector<double>& observed, const std::vector<double>& probability,
-                    double total) {
-  double chi2 = 0.0, pooled_o = 0.0, pooled_e = 0.0;
-  int dof = -1;
-  for (std::size_t i = 0; i < observed.size(); ++i) {
-    const double e = probability[i] * total;
-    if (e < 5.0) {
-      pooled_o += observed[i];
-      pooled_e += e;
-      continue;
-    }
-    chi2 += (observed[i] - e) * (observed[i] - e) / e;
-    ++dof;
-  }
-  if (pooled_e >= 5.0) {
-    chi2 += (pooled_o - pooled_e) * (pooled_o - pooled_e) / pooled_e;
-    ++dof;
-  } else if (pooled_o > 0.0 && pooled_e == 0.0) {
-    return 0.0;  // samples where the density is zero
-  }
-  return gamma_q(0.5 * dof, 0.5 * chi2);
-}
 
 /// Simpson's rule.
 double integrate(const std::function<double(double)>& f, double a, double b, int n = 2000) {

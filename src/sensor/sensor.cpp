@@ -1,0 +1,175 @@
+// The EMVA 1288 linear sensor model (see sensor.hpp and docs/sensor.md).
+#include "eyeray/sensor/sensor.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "eyeray/core/rng.hpp"
+#include "eyeray/sensor/random_variates.hpp"
+
+namespace eyeray::sensor {
+
+namespace {
+
+constexpr double planck_J_s = 6.62607015e-34;
+constexpr double light_speed_m_s = 299792458.0;
+// Stream keys of the fixed patterns (the "image" index of their PCG32 streams).
+constexpr std::uint64_t prnu_stream = 0x50524e55ull, dsnu_stream = 0x44534e55ull;
+
+}  // namespace
+
+std::vector<std::string> sensor_preset_names() { return {"machine_vision_nir", "webcam_nir"}; }
+
+std::optional<SensorParameters> sensor_preset(const std::string& name) {
+  SensorParameters p;
+  p.preset = name;
+  if (name == "machine_vision_nir") {
+    // A global-shutter machine-vision CMOS with NIR-enhanced pixels, as EMVA 1288 datasheets
+    // of that class give it: QE about 35 % at 850 nm, 32 ke- full well, 7 e- temporal dark
+    // noise, 12-bit output at K = 0.125 DN/e- (4096 DN over 32 ke-).
+    return p;  // the defaults
+  }
+  if (name == "webcam_nir") {
+    // A consumer webcam's small rolling-shutter CMOS with its IR-cut filter removed: QE about
+    // 12 % at 850 nm (silicon's response falls steeply there), 4.5 ke- full well, 3 e-
+    // read noise but more dark current, non-uniformity and line noise, 8-bit output.
+    p.quantum_efficiency = 0.12;
+    p.lens_transmittance = 0.85;
+    p.dark_current_e_per_s = 60.0;
+    p.read_noise_e = 3.0;
+    p.dsnu_e = 4.0;
+    p.prnu = 0.015;
+    p.row_noise_e = 2.0;
+    p.full_well_e = 4500.0;
+    p.gain_dn_per_e = 255.0 / 4500.0;
+    p.black_level_dn = 8.0;
+    p.adc_bits = 8;
+    p.exposure_ms = 16.0;
+    return p;
+  }
+  return std::nullopt;
+}
+
+Sensor::Sensor(const SensorParameters& params, const model::Camera& camera) : params_(params) {
+  const auto& in = camera.intrinsics();
+  const auto& cp = camera.parameters();
+  width_ = in.width_px;
+  height_ = in.height_px;
+  if (params_.pixel_pitch_um > 0.0) {
+    pitch_um_ = params_.pixel_pitch_um;
+  } else if (cp.focal_length_mm > 0.0) {
+    pitch_um_ = 1e3 * cp.focal_length_mm / in.fx_px;
+  } else {
+    throw std::invalid_argument("sensor: the pixel pitch is unknown (give sensor.pixel_pitch_um, or the camera's focal length)");
+  }
+  if (!(cp.f_number > 0.0))
+    throw std::invalid_argument("sensor: the camera has no f-number (a pinhole collects no light; set camera.f_number)");
+  // The working f-number at the focus distance's magnification m = f / (s - f).
+  double magnification = 0.0;
+  if (cp.focal_length_mm > 0.0 && cp.focus_distance_mm > cp.focal_length_mm)
+    magnification = cp.focal_length_mm / (cp.focus_distance_mm - cp.focal_length_mm);
+  const double n_working = cp.f_number * (1.0 + magnification);
+  // Photons per pixel per unit radiance at the axis: E = pi tau L / (4 N_w^2) in mW / mm^2
+  // for L in mW / (sr mm^2); times the pixel's area (mm^2) and the exposure (s), in J after
+  // 1e-3; over the photon's energy h c / lambda.
+  const double area_mm2 = (1e-3 * pitch_um_) * (1e-3 * pitch_um_);
+  const double photon_J = planck_J_s * light_speed_m_s / (1e-9 * params_.wavelength_nm);
+  const double on_axis = core::pi * params_.lens_transmittance / (4.0 * n_working * n_working) * area_mm2 *
+                         (1e-3 * params_.exposure_ms) * 1e-3 / photon_J;
+  photons_per_radiance_.assign(static_cast<std::size_t>(width_) * height_, on_axis);
+  prnu_.assign(photons_per_radiance_.size(), 0.0f);
+  dsnu_.assign(photons_per_radiance_.size(), 0.0f);
+  tbb::parallel_for(tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y)
+      for (int x = 0; x < width_; ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+        if (params_.vignetting) {
+          // cos^4 of the field angle of the pixel's centre, and the distortion's change of the
+          // pixel's solid angle (the ideal lens's area fx fy per unit of normalised
+          // coordinates over the distorted one's, |det J|).
+          const auto m = camera.pixel_to_normalized({double(x), double(y)});
+          if (!m) {
+            photons_per_radiance_[k] = 0.0;
+          } else {
+            const double cos2 = 1.0 / (1.0 + m->squaredNorm());
+            const double area_ratio = in.fx_px * in.fy_px / std::abs(camera.pixel_jacobian(*m).determinant());
+            photons_per_radiance_[k] = on_axis * cos2 * cos2 * area_ratio;
+          }
+        }
+        core::Pcg32 pr(params_.camera_seed, prnu_stream, k, 0), ds(params_.camera_seed, dsnu_stream, k, 0);
+        prnu_[k] = static_cast<float>(params_.prnu * standard_normal(pr));
+        dsnu_[k] = static_cast<float>(params_.dsnu_e * standard_normal(ds));
+      }
+  });
+}
+
+double Sensor::saturation_dn() const {
+  return std::min(static_cast<double>(max_dn()), std::round(params_.gain_dn_per_e * params_.full_well_e + params_.black_level_dn));
+}
+
+double Sensor::mean_dn(double radiance, int x, int y, double exposure_ms) const {
+  const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+  const double scale = exposure_ms / params_.exposure_ms;
+  const double electrons = params_.quantum_efficiency * photons_per_radiance_[k] * scale * radiance * (1.0 + prnu_[k]);
+  const double dark = std::max(0.0, params_.dark_current_e_per_s * 1e-3 * exposure_ms + dsnu_[k]);
+  const double signal = std::min(params_.full_well_e, std::max(0.0, electrons) + dark);
+  return std::clamp(params_.gain_dn_per_e * signal + params_.black_level_dn, 0.0, static_cast<double>(max_dn()));
+}
+
+std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, double exposure_ms,
+                                          std::uint64_t image_index) const {
+  if (radiance.size() != photons_per_radiance_.size())
+    throw std::invalid_argument("Sensor::expose: the radiance image is not the sensor's size");
+  std::vector<std::uint16_t> dn(radiance.size());
+  const double scale = exposure_ms / params_.exposure_ms;
+  const double dark_mean = params_.dark_current_e_per_s * 1e-3 * exposure_ms;
+  const double top = max_dn();
+  tbb::parallel_for(tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y) {
+      // The row's offset, this frame (its own stream: sample 1 of the row's key).
+      core::Pcg32 row_rng(params_.noise_seed, image_index, static_cast<std::uint64_t>(y), 1);
+      const double row_offset = params_.row_noise_e * standard_normal(row_rng);
+      for (int x = 0; x < width_; ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+        core::Pcg32 rng(params_.noise_seed, image_index, k, 0);
+        const double mean_e = params_.quantum_efficiency * photons_per_radiance_[k] * scale *
+                              std::max(0.0f, radiance[k]) * (1.0 + prnu_[k]);
+        const double electrons = static_cast<double>(poisson(std::max(0.0, mean_e), rng));
+        const double dark = static_cast<double>(poisson(std::max(0.0, dark_mean + dsnu_[k]), rng));
+        const double read = params_.read_noise_e * standard_normal(rng);
+        // The read chain saturates at the full well's signal; below, the noise may take the
+        // signal under the black level (the ADC clips at 0).
+        const double signal = std::min(electrons + dark + read + row_offset, params_.full_well_e);
+        dn[k] = static_cast<std::uint16_t>(std::clamp(std::round(params_.gain_dn_per_e * signal + params_.black_level_dn), 0.0, top));
+      }
+    }
+  });
+  return dn;
+}
+
+double Sensor::auto_exposure_ms(const std::vector<float>& radiance) const {
+  if (!params_.auto_exposure_target_dn) return params_.exposure_ms;
+  const double target = *params_.auto_exposure_target_dn;
+  auto level = [&](double t) {
+    double sum = 0.0;
+    for (int y = 0; y < height_; ++y)
+      for (int x = 0; x < width_; ++x)
+        sum += mean_dn(radiance[static_cast<std::size_t>(y) * width_ + x], x, y, t) - params_.black_level_dn;
+    return sum / static_cast<double>(radiance.size());
+  };
+  double lo = params_.auto_exposure_min_ms, hi = params_.auto_exposure_max_ms;
+  if (level(lo) >= target) return lo;
+  if (level(hi) <= target) return hi;
+  // The mean level grows monotonically with the exposure: bisection in log t.
+  for (int i = 0; i < 48; ++i) {
+    const double mid = std::sqrt(lo * hi);
+    (level(mid) < target ? lo : hi) = mid;
+  }
+  return std::sqrt(lo * hi);
+}
+
+}  // namespace eyeray::sensor
