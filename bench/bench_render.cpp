@@ -6,6 +6,7 @@
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/scene/scene.hpp"
+#include "eyeray/sensor/sensor.hpp"
 
 namespace {
 
@@ -123,5 +124,27 @@ void BM_EmbreeRaysNearEyeExample(benchmark::State& state) {
 BENCHMARK(BM_EmbreeRaysNearEyeExample)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
+
+// The sensor's frame of a 640 x 480 radiance image (issue 5's target: well under 10 ms):
+// Poisson shot and dark noise, read and row noise, fixed patterns, quantisation, on the
+// threads available; the near-eye face example's radiance (rendered at 4 spp), exposed so
+// that its mean is a quarter of the range (auto-exposure).
+void BM_SensorExpose640x480(benchmark::State& state) {
+  auto s = example_scene("near-eye-face.json");
+  s.render.samples_per_pixel = 4;
+  const eyeray::render::RayTracer tracer(s.eye, s.leds, s.face);
+  const auto radiance = eyeray::render::Integrator(s.camera, s.eye, s.leds, tracer, s.materials, s.render).render();
+  auto params = *eyeray::sensor::sensor_preset(state.range(0) == 0 ? "machine_vision_nir" : "webcam_nir");
+  params.auto_exposure_target_dn = 0.25 * ((1 << params.adc_bits) - 1);
+  params.exposure_ms = eyeray::sensor::Sensor(params, s.camera).auto_exposure_ms(radiance);
+  const eyeray::sensor::Sensor sensor(params, s.camera);
+  std::uint64_t frame = 0;
+  for (auto _ : state) {
+    auto dn = sensor.expose(radiance, params.exposure_ms, frame++);
+    benchmark::DoNotOptimize(dn);
+  }
+  state.SetItemsProcessed(state.iterations() * 640 * 480);
+}
+BENCHMARK(BM_SensorExpose640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

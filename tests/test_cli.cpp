@@ -490,6 +490,48 @@ TEST(CliRender, WritesEveryOutputSideBySide) {
   for (const auto& name : entries(out)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
 }
 
+// With a sensor: sensor.png holds the frame's digital numbers (16 bits for the 12-bit ADC),
+// render.json describes the sensor and the frame; `eyeray expose` draws the same frame again
+// from radiance.exr without rendering, and another frame with another noise seed; the fixed
+// patterns stay (the frames' difference has no offset pattern: equal means).
+TEST(CliRender, SensorFramesAreWrittenAndCanBeRedrawn) {
+  TempDir dir;
+  std::string scene_text = kSmallScene;
+  scene_text.insert(scene_text.rfind('}'), R"(, "sensor": {"preset": "machine_vision_nir", "exposure_ms": 2, "noise_seed": 4})");
+  write_text(dir / "scene.json", scene_text);
+  const std::string scene = quote((dir / "scene.json").string());
+  const auto out = dir / "out";
+  const CliResult r = run("render " + scene + " -o " + quote(out.string()) + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  const auto frame = eyeray::io::read_png_gray(out / "sensor.png");
+  EXPECT_EQ(frame.width, 80);
+  EXPECT_EQ(frame.height, 60);
+  EXPECT_EQ(frame.bits, 16);
+  for (const auto v : frame.pixels) ASSERT_LE(v, 4095);
+  const auto meta = nlohmann::json::parse(read_text(out / "render.json"));
+  EXPECT_EQ(meta["sensor"]["preset"], "machine_vision_nir");
+  EXPECT_EQ(meta["sensor"]["exposure_ms"], 2.0);
+  EXPECT_EQ(meta["sensor"]["noise_seed"], 4);
+  double mean = 0.0;
+  for (const auto v : frame.pixels) mean += v / static_cast<double>(frame.pixels.size());
+  EXPECT_NEAR(meta["sensor"]["mean_dn"].get<double>(), mean, 1e-9);
+  EXPECT_GE(mean, 64.0 - 1.0);  // the black level, at least
+  // Again from the radiance: the same frame, bit for bit; another noise seed: another frame.
+  const std::string radiance = quote((out / "radiance.exr").string());
+  ASSERT_EQ(run("expose " + scene + " --radiance " + radiance + " -o " + quote((dir / "again.png").string())).exit_code, 0);
+  EXPECT_EQ(read_text(dir / "again.png"), read_text(out / "sensor.png"));
+  ASSERT_EQ(run("expose " + scene + " --radiance " + radiance + " -o " + quote((dir / "other.png").string()) +
+                " --noise-seed 5").exit_code, 0);
+  EXPECT_NE(read_text(dir / "other.png"), read_text(out / "sensor.png"));
+  // A scene without a sensor cannot be exposed; the refusal names the section.
+  write_text(dir / "plain.json", kSmallScene);
+  const CliResult plain = run("expose " + quote((dir / "plain.json").string()) + " --radiance " + radiance + " -o " +
+                              quote((dir / "x.png").string()));
+  EXPECT_EQ(plain.exit_code, 2);
+  EXPECT_NE(plain.err.find("sensor"), std::string::npos) << describe(plain);
+  EXPECT_FALSE(fs::exists(dir / "x.png"));
+}
+
 TEST(CliRender, SameSeedSameImageAnyThreads) {
   TempDir dir;
   write_text(dir / "scene.json", kSmallScene);

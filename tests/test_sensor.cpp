@@ -18,6 +18,7 @@
 #include "eyeray/sensor/random_variates.hpp"
 #include "eyeray/sensor/sensor.hpp"
 #include "statistics.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -279,6 +280,44 @@ TEST(Sensor, AutoExposureReachesItsTarget) {
   EXPECT_NEAR(mean_of(frame) - p.black_level_dn, level, 1.0);
   // Too dark to reach: the longest exposure allowed.
   EXPECT_EQ(s.auto_exposure_ms(flat_field(s, 1e-4)), p.auto_exposure_max_ms);
+}
+
+// The scene's sensor section: presets and overrides read as given; bad values refused with
+// the field, the value and the rule named; a pinhole camera, or one without a pixel pitch,
+// refused for the sensor.
+TEST(Sensor, SceneSectionIsReadAndBadValuesAreRefused) {
+  const std::string camera = R"("camera": {"position_mm": [0, -20, 60], "look_at_mm": [0, 0, 10],
+      "resolution_px": [64, 48], "focal_length_mm": 8, "pixel_pitch_um": 5, "f_number": 2.8})";
+  auto scene_with = [&](const std::string& sensor) { return "{" + camera + R"(, "sensor": )" + sensor + "}"; };
+  const auto d = eyeray::scene::parse_scene(eyeray::scene::Json::parse(
+      scene_with(R"({"preset": "webcam_nir", "exposure_ms": 5, "read_noise_e": 4.5, "auto_exposure": {"target_dn": 100}})")));
+  ASSERT_TRUE(d.sensor.has_value());
+  EXPECT_EQ(d.sensor->preset, "webcam_nir");
+  EXPECT_EQ(d.sensor->adc_bits, 8);
+  EXPECT_EQ(d.sensor->read_noise_e, 4.5);
+  EXPECT_EQ(d.sensor->exposure_ms, 5.0);
+  EXPECT_EQ(d.sensor->auto_exposure_target_dn, 100.0);
+  auto has = [](const std::vector<std::string>& messages, const std::string& part) {
+    for (const auto& m : messages)
+      if (m.find(part) != std::string::npos) return true;
+    return false;
+  };
+  using eyeray::test_support::refusal_messages;
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"preset": "phone"})")), "sensor.preset"));
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"gain": 2})")), "sensor.gain"));
+  const auto zero = refusal_messages(scene_with(R"({"exposure_ms": 0})"));
+  EXPECT_TRUE(has(zero, "sensor.exposure_ms") && has(zero, "0"));
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"adc_bits": 20})")), "sensor.adc_bits"));
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"quantum_efficiency": 1.5})")), "sensor.quantum_efficiency"));
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"auto_exposure": {"min_ms": 5, "max_ms": 1}})")),
+                  "sensor.auto_exposure.min_ms"));
+  EXPECT_TRUE(has(refusal_messages(scene_with(R"({"black_level_dn": 300, "adc_bits": 8})")), "sensor.black_level_dn"));
+  // A pinhole: no f-number; intrinsics in pixels: no pitch unless given.
+  const std::string pinhole = R"({"camera": {"position_mm": [0, -20, 60], "look_at_mm": [0, 0, 10],
+      "resolution_px": [64, 48], "fx_px": 800, "fy_px": 800}, "sensor": {}})";
+  const auto refused = refusal_messages(pinhole);
+  EXPECT_TRUE(has(refused, "camera.f_number")) << (refused.empty() ? "" : refused[0]);
+  EXPECT_TRUE(has(refused, "sensor.pixel_pitch_um"));
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/atomic_file.hpp"
+#include "eyeray/io/exr.hpp"
 #include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/sequence.hpp"
@@ -99,6 +100,19 @@ int main(int argc, char** argv) {
   sequence_cmd->add_option("--spp", spp, "samples per pixel for every frame")->check(CLI::Range(1, 1 << 20));
   sequence_cmd->add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::Range(1, 1024));
 
+  std::string radiance_file, sensor_output;
+  std::optional<std::int64_t> noise_seed, image_index;
+  auto* expose_cmd = app.add_subcommand(
+      "expose", "re-expose a rendered radiance image through the scene's sensor (new noise, no new render)");
+  expose_cmd->add_option("scene", scene_file, "scene file (JSON) with a sensor section")->required();
+  expose_cmd->add_option("--radiance", radiance_file, "radiance.exr written by eyeray render")->required();
+  expose_cmd->add_option("-o,--output", sensor_output, "PNG to write")->required();
+  expose_cmd->add_option("--noise-seed", noise_seed, "the temporal noise's seed (overrides sensor.noise_seed)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{2147483647}));
+  expose_cmd->add_option("--image-index", image_index, "the frame's index for the noise (overrides render.image_index)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{2147483647}));
+  expose_cmd->add_option("--set", overrides, set_help);
+
   CLI11_PARSE(app, argc, argv);
 
   if (sequence_cmd->parsed()) {
@@ -133,6 +147,30 @@ int main(int argc, char** argv) {
     if (render_cmd->parsed()) {
       if (spp) description.render.samples_per_pixel = *spp;
       if (seed) description.render.seed = static_cast<std::uint64_t>(*seed);
+    }
+    if (expose_cmd->parsed()) {
+      if (!description.sensor)
+        throw eyeray::core::ValidationError({"sensor: the scene has no sensor section to expose through"});
+      auto params = *description.sensor;
+      if (noise_seed) params.noise_seed = static_cast<std::uint64_t>(*noise_seed);
+      // The built scene's camera: its focus distance (the magnification) resolved as for the render.
+      const auto built = eyeray::scene::build_scene(description);
+      const eyeray::model::Camera& camera = built.camera;
+      const auto exr = eyeray::io::read_exr(radiance_file);
+      const std::vector<float>* y = nullptr;
+      for (const auto& [name, values] : exr.planes)
+        if (name == "Y") y = &values;
+      if (!y) throw std::runtime_error(radiance_file + ": no plane Y (a radiance.exr of eyeray render)");
+      if (exr.width != camera.intrinsics().width_px || exr.height != camera.intrinsics().height_px)
+        throw std::runtime_error(radiance_file + ": " + std::to_string(exr.width) + " x " + std::to_string(exr.height) +
+                                 " pixels, the scene's camera has " + std::to_string(camera.intrinsics().width_px) +
+                                 " x " + std::to_string(camera.intrinsics().height_px));
+      const auto frame = eyeray::pipeline::write_sensor_frame(
+          params, camera, *y, image_index ? static_cast<std::uint64_t>(*image_index) : description.render.image_index,
+          sensor_output);
+      std::cerr << "eyeray: exposed " << radiance_file << " for " << frame.exposure_ms << " ms into " << sensor_output
+                << " (mean " << frame.mean_dn << " DN)\n";
+      return 0;
     }
     const auto scene = eyeray::scene::build_scene(description);
     if (validate_cmd->parsed()) {

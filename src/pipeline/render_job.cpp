@@ -83,6 +83,53 @@ std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int
   return c.rgb;
 }
 
+SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
+                                     const std::vector<float>& radiance, std::uint64_t image_index,
+                                     const std::filesystem::path& png) {
+  const sensor::Sensor s(params, camera);
+  SensorFrameReport r;
+  r.exposure_ms = s.auto_exposure_ms(radiance);
+  const auto dn = s.expose(radiance, r.exposure_ms, image_index);
+  double sum = 0.0;
+  std::size_t saturated = 0;
+  for (const auto v : dn) {
+    sum += v;
+    saturated += v >= s.saturation_dn();
+  }
+  r.mean_dn = sum / static_cast<double>(dn.size());
+  r.saturated_fraction = static_cast<double>(saturated) / static_cast<double>(dn.size());
+  r.photons_per_radiance_centre = s.photons_per_radiance(s.width() / 2, s.height() / 2) * r.exposure_ms / params.exposure_ms;
+  r.bits = params.adc_bits > 8 ? 16 : 8;
+  io::write_png_gray(png, s.width(), s.height(), r.bits, dn);
+  return r;
+}
+
+nlohmann::json sensor_json(const sensor::SensorParameters& p, const SensorFrameReport& frame) {
+  nlohmann::json j = {{"preset", p.preset},
+                      {"exposure_ms", frame.exposure_ms},
+                      {"auto_exposure_target_dn", p.auto_exposure_target_dn ? nlohmann::json(*p.auto_exposure_target_dn) : nlohmann::json(nullptr)},
+                      {"wavelength_nm", p.wavelength_nm},
+                      {"quantum_efficiency", p.quantum_efficiency},
+                      {"lens_transmittance", p.lens_transmittance},
+                      {"dark_current_e_per_s", p.dark_current_e_per_s},
+                      {"read_noise_e", p.read_noise_e},
+                      {"dsnu_e", p.dsnu_e},
+                      {"prnu", p.prnu},
+                      {"row_noise_e", p.row_noise_e},
+                      {"full_well_e", p.full_well_e},
+                      {"gain_dn_per_e", p.gain_dn_per_e},
+                      {"black_level_dn", p.black_level_dn},
+                      {"adc_bits", p.adc_bits},
+                      {"png_bits", frame.bits},
+                      {"vignetting", p.vignetting},
+                      {"camera_seed", p.camera_seed},
+                      {"noise_seed", p.noise_seed},
+                      {"photons_per_radiance_centre", frame.photons_per_radiance_centre},
+                      {"mean_dn", frame.mean_dn},
+                      {"saturated_fraction", frame.saturated_fraction}};
+  return j;
+}
+
 RenderJobReport run_render_job(const scene::SceneDescription& description, const scene::Scene& scene,
                                const RenderJobOptions& options) {
   const auto t0 = Clock::now();
@@ -117,6 +164,9 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   const auto dn8 = quantise(radiance, scene.white_radiance, 8);
   io::write_png_gray(add("image.png"), width, height, 8, dn8);
   io::write_png_gray(add("image16.png"), width, height, 16, quantise(radiance, scene.white_radiance, 16));
+  std::optional<SensorFrameReport> sensor_frame;
+  if (description.sensor)
+    sensor_frame = write_sensor_frame(*description.sensor, scene.camera, radiance, scene.render.image_index, add("sensor.png"));
 
   const render::CoverageImage coverage =
       render::render_coverage(scene.camera, tracer, scene.eye.geometry().cornea_refractive_index, {},
@@ -182,6 +232,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
          return l;
        }()},
       {"eyes", {{"none", 0}, {"first", 1}, {"second", 2}}},
+      {"sensor", sensor_frame ? sensor_json(*description.sensor, *sensor_frame) : nlohmann::json(nullptr)},
       {"threads", options.threads},
       {"timing_s", {{"radiance", report.radiance_seconds}, {"auxiliary", report.auxiliary_seconds},
                     {"total", seconds_since(t0)}}}};

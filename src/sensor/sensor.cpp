@@ -138,13 +138,14 @@ std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, do
         core::Pcg32 rng(params_.noise_seed, image_index, k, 0);
         const double mean_e = params_.quantum_efficiency * photons_per_radiance_[k] * scale *
                               std::max(0.0f, radiance[k]) * (1.0 + prnu_[k]);
-        const double electrons = static_cast<double>(poisson(std::max(0.0, mean_e), rng));
-        const double dark = static_cast<double>(poisson(std::max(0.0, dark_mean + dsnu_[k]), rng));
+        // Photo-electrons and dark electrons, both Poisson: their sum is Poisson of the
+        // summed means, drawn at once.
+        const double charge = static_cast<double>(poisson(std::max(0.0, mean_e) + std::max(0.0, dark_mean + dsnu_[k]), rng));
         const double read = params_.read_noise_e * standard_normal(rng);
         // The read chain saturates at the full well's signal; below, the noise may take the
         // signal under the black level (the ADC clips at 0).
-        const double signal = std::min(electrons + dark + read + row_offset, params_.full_well_e);
-        dn[k] = static_cast<std::uint16_t>(std::clamp(std::round(params_.gain_dn_per_e * signal + params_.black_level_dn), 0.0, top));
+        const double signal = std::min(charge + read + row_offset, params_.full_well_e);
+        dn[k] = static_cast<std::uint16_t>(std::clamp(std::nearbyint(params_.gain_dn_per_e * signal + params_.black_level_dn), 0.0, top));
       }
     }
   });

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -30,6 +32,20 @@ struct RenderJobReport {
 
 RenderJobReport run_render_job(const scene::SceneDescription& description, const scene::Scene& scene,
                                const RenderJobOptions& options);
+
+/// The sensor's frame of a radiance image (docs/sensor.md), written as a PNG of its digital
+/// numbers (8 bits for an 8-bit ADC, else 16 bits holding the values as they are), and what
+/// it was: the exposure used (auto-exposure's, or the scene's), the frame's mean digital
+/// number and the fraction of pixels at saturation.
+struct SensorFrameReport {
+  double exposure_ms = 0.0, mean_dn = 0.0, saturated_fraction = 0.0, photons_per_radiance_centre = 0.0;
+  int bits = 0;
+};
+SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
+                                     const std::vector<float>& radiance, std::uint64_t image_index,
+                                     const std::filesystem::path& png);
+/// The sensor's parameters and a frame's report as JSON (render.json's "sensor").
+nlohmann::json sensor_json(const sensor::SensorParameters& params, const SensorFrameReport& frame);
 
 /// Radiance -> digital values: round(clamp(L / white, 0, 1) * (2^bits - 1)), linear.
 std::vector<std::uint16_t> quantise(std::span<const float> radiance, double white_radiance, int bits);

@@ -16,6 +16,7 @@
 #include "eyeray/model/periocular.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/materials.hpp"
+#include "eyeray/sensor/sensor.hpp"
 #include "eyeray/scene/json_reader.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -64,6 +65,8 @@ struct SceneDescription {
   std::optional<HeadMeshDescription> head_mesh;
   /// The head's pose; absent: the head frame is the world frame, the eye at eye.position_mm.
   std::optional<HeadPose> head;
+  /// The camera's sensor (docs/sensor.md); absent: only the radiance and its 8/16-bit images.
+  std::optional<sensor::SensorParameters> sensor;
   /// With head.eyes = "both": the other eye, mirrored across the head's midline (the same
   /// geometry, kappa mirrored, the same gaze).
   std::optional<model::EyeParameters> second_eye;

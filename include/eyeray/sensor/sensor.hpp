@@ -5,8 +5,8 @@
 //                           N_w = N (1 + m) the working f-number at magnification m, cos^4
 //                           the natural vignetting at field angle theta)
 //   photons per pixel       mu_p = E A t_exp lambda / (h c)
-//   electrons               mu_e = eta mu_p (1 + prnu_ij),     Poisson
-//   dark electrons          mu_d = I_dark t_exp + dsnu_ij,     Poisson
+//   electrons               mu_e = eta mu_p (1 + prnu_ij)
+//   dark electrons          mu_d = I_dark t_exp + dsnu_ij;  the charge ~ Poisson(mu_e + mu_d)
 //   signal (e-)             min(e + d + read noise + row noise (normal), full well)
 //   digital number          y = clamp(round(K signal + black), 0, 2^bits - 1)
 // so that var(y) = K^2 (sigma_d^2 + mu_e) + sigma_q^2 and mu_y = K (mu_e + mu_d) + black,
