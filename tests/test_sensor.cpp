@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <numeric>
 
 #include "eyeray/core/rng.hpp"
@@ -207,6 +208,39 @@ TEST(Sensor, FixedPatternsAreStableAcrossFramesAndChangeWithTheCameraSeed) {
   EXPECT_NE(renoised.expose(bright, p.exposure_ms, 3), s.expose(bright, p.exposure_ms, 3));
 }
 
+// The dark signal: with a 16-bit ADC at 1 DN/e- (no quantisation to speak of), the mean over
+// 64 dark frames is I t plus the pixel's DSNU; over the pixels, its mean is I t and its spread
+// the DSNU's sigma (once the temporal noise averaged over the frames is taken out).
+TEST(Sensor, DarkSignalHasItsStatedMeanAndNonUniformity) {
+  sensor::SensorParameters p;
+  p.adc_bits = 16;
+  p.gain_dn_per_e = 1.0;
+  p.black_level_dn = 1000.0;
+  p.full_well_e = 60000.0;
+  p.dark_current_e_per_s = 400.0;
+  p.exposure_ms = 50.0;  // 20 e- of dark signal
+  p.dsnu_e = 6.0;
+  p.vignetting = false;
+  const sensor::Sensor s(p, flat_camera(128, 128));
+  const auto dark = flat_field(s, 0.0);
+  constexpr int frames = 64;
+  std::vector<double> mean(dark.size(), 0.0);
+  for (int f = 0; f < frames; ++f) {
+    const auto d = s.expose(dark, p.exposure_ms, static_cast<std::uint64_t>(f));
+    for (std::size_t k = 0; k < d.size(); ++k) mean[k] += (d[k] - p.black_level_dn) / frames;
+  }
+  const double n = static_cast<double>(mean.size());
+  const double m = std::accumulate(mean.begin(), mean.end(), 0.0) / n;
+  double var = 0.0;
+  for (const double v : mean) var += (v - m) * (v - m) / (n - 1.0);
+  const double dark_e = p.dark_current_e_per_s * 1e-3 * p.exposure_ms;
+  const double temporal = p.read_noise_e * p.read_noise_e + p.row_noise_e * p.row_noise_e + dark_e + 1.0 / 12.0;
+  const double dsnu = std::sqrt(var - temporal / frames);
+  std::cout << "dark mean " << m << " e- (model " << dark_e << "), DSNU " << dsnu << " e- (model " << p.dsnu_e << ")\n";
+  EXPECT_NEAR(m, dark_e, 5.0 * std::sqrt(var / n) + 0.1);
+  EXPECT_NEAR(dsnu / p.dsnu_e, 1.0, 0.05);
+}
+
 TEST(Sensor, SaturationClipsAtTheFullWell) {
   for (const char* preset : {"machine_vision_nir", "webcam_nir"}) {
     const auto p = *sensor::sensor_preset(preset);
@@ -219,7 +253,28 @@ TEST(Sensor, SaturationClipsAtTheFullWell) {
     // At half the full well nothing saturates.
     const auto below = s.expose(flat_field(s, 0.5 * p.full_well_e), p.exposure_ms, 0);
     EXPECT_LT(*std::max_element(below.begin(), below.end()), expected) << preset;
+    // Infinite and absurd radiance saturate too; negative and NaN count as none (dark).
+    std::vector<float> odd(64 * 48, 0.0f);
+    odd[0] = std::numeric_limits<float>::infinity();
+    odd[1] = 1e30f;
+    odd[2] = -1.0f;
+    odd[3] = std::numeric_limits<float>::quiet_NaN();
+    const auto frame_odd = s.expose(odd, p.exposure_ms, 0);
+    EXPECT_EQ(frame_odd[0], expected);
+    EXPECT_EQ(frame_odd[1], expected);
+    EXPECT_LT(frame_odd[2], p.black_level_dn + 10.0);
+    EXPECT_LT(frame_odd[3], p.black_level_dn + 10.0);
   }
+  // A saturation value that ends in .5 rounds the same way in the frame and in saturation_dn().
+  auto half = *sensor::sensor_preset("machine_vision_nir");
+  half.full_well_e = 32004.0;  // 0.125 * 32004 + 64 = 4064.5
+  const sensor::Sensor h(half, flat_camera(16, 16));
+  const auto frame = h.expose(flat_field(h, 10.0 * half.full_well_e), half.exposure_ms, 0);
+  for (const auto dn : frame) ASSERT_EQ(dn, h.saturation_dn());
+  EXPECT_EQ(h.saturation_dn(), 4065.0);
+  // And the wrong size is refused, not read past.
+  EXPECT_THROW(h.auto_exposure_ms(std::vector<float>(10, 1.0f)), std::invalid_argument);
+  EXPECT_THROW(h.expose(std::vector<float>(10, 1.0f), 1.0, 0), std::invalid_argument);
 }
 
 // The chain against the camera equation written out here: E = pi tau L / (4 N^2 (1 + m)^2),
@@ -239,6 +294,11 @@ TEST(Sensor, RadiometryFollowsTheCameraEquation) {
   const double r_px = std::hypot(x - 319.5, y - 239.5), cos_theta = std::cos(std::atan(r_px / 1600.0));
   EXPECT_NEAR(s.photons_per_radiance(320, 240) / photons, std::pow(std::cos(std::atan(std::hypot(0.5, 0.5) / 1600.0)), 4), 1e-9);
   EXPECT_NEAR(s.photons_per_radiance(600, 50) / photons, std::pow(cos_theta, 4), 1e-9);
+  // Pixels that are not square (fx != fy): the area is f^2 / (fx fy).
+  model::CameraParameters c = camera.parameters();
+  c.intrinsics.fy_px = 1200.0;
+  const sensor::Sensor oblong(p, model::Camera(c));
+  EXPECT_NEAR(oblong.photons_per_radiance(320, 240) / s.photons_per_radiance(320, 240), 1600.0 / 1200.0, 1e-3);
   // Plausible numbers: skin of albedo 0.5 lit by a 50 mW/sr LED at 600 mm, seen at f/4 for
   // 4 ms, gives some hundreds of electrons, tens of digital numbers above black.
   const double skin_radiance = 0.5 * 50.0 / (600.0 * 600.0) / eyeray::core::pi;
@@ -276,7 +336,8 @@ TEST(Sensor, AutoExposureReachesItsTarget) {
   EXPECT_NEAR(level, 1000.0, 0.01);
   // The noisy frame's mean at that exposure agrees (within 5 standard errors).
   const auto frame = s.expose(field, t, 0);
-  // (Per pixel about 12 DN of shot noise and PRNU: the mean of 19200 pixels within 0.1 DN.)
+  // (Per pixel about 12 DN of shot noise and PRNU: the mean of 19200 pixels has a standard
+  // error of 0.1 DN; 1 DN allows for that and the rounding.)
   EXPECT_NEAR(mean_of(frame) - p.black_level_dn, level, 1.0);
   // Too dark to reach: the longest exposure allowed.
   EXPECT_EQ(s.auto_exposure_ms(flat_field(s, 1e-4)), p.auto_exposure_max_ms);
@@ -297,6 +358,10 @@ TEST(Sensor, SceneSectionIsReadAndBadValuesAreRefused) {
   EXPECT_EQ(d.sensor->read_noise_e, 4.5);
   EXPECT_EQ(d.sensor->exposure_ms, 5.0);
   EXPECT_EQ(d.sensor->auto_exposure_target_dn, 100.0);
+  // The default target is a quarter of the range of the ADC as given.
+  const auto wide = eyeray::scene::parse_scene(
+      eyeray::scene::Json::parse(scene_with(R"({"auto_exposure": {}, "adc_bits": 16})")));
+  EXPECT_EQ(wide.sensor->auto_exposure_target_dn, 0.25 * 65535.0);
   auto has = [](const std::vector<std::string>& messages, const std::string& part) {
     for (const auto& m : messages)
       if (m.find(part) != std::string::npos) return true;

@@ -379,6 +379,7 @@ sensor::SensorParameters parse_sensor(ObjectReader r, const model::CameraParamet
   const std::string preset = r.choice("preset", names.front(), names);
   sensor::SensorParameters p = sensor::sensor_preset(preset).value_or(sensor::SensorParameters{});
   p.exposure_ms = r.number("exposure_ms", p.exposure_ms, {0.0, 1e5, true});
+  p.adc_bits = r.integer("adc_bits", p.adc_bits, 8, 16);  // first: auto-exposure's default target is a quarter of its range
   if (r.has("auto_exposure")) {
     ObjectReader a = r.object("auto_exposure");
     p.auto_exposure_target_dn = a.number("target_dn", 0.25 * ((1 << p.adc_bits) - 1), {0.0, 65535.0, true});
@@ -400,7 +401,6 @@ sensor::SensorParameters parse_sensor(ObjectReader r, const model::CameraParamet
   p.row_noise_e = r.number("row_noise_e", p.row_noise_e, {0.0, 1e4});
   p.full_well_e = r.number("full_well_e", p.full_well_e, {1.0, 1e8});
   p.gain_dn_per_e = r.number("gain_dn_per_e", p.gain_dn_per_e, {0.0, 1e3, true});
-  p.adc_bits = r.integer("adc_bits", p.adc_bits, 8, 16);
   p.black_level_dn = r.number("black_level_dn", p.black_level_dn, {0.0, static_cast<double>((1 << p.adc_bits) - 2)});
   p.vignetting = r.boolean("vignetting", p.vignetting);
   p.camera_seed = static_cast<std::uint64_t>(r.integer("camera_seed", static_cast<int>(p.camera_seed), 0, 2147483647));

@@ -2,6 +2,8 @@
 #include "eyeray/sensor/random_variates.hpp"
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "eyeray/core/math.hpp"
 
@@ -34,6 +36,8 @@ double standard_normal(core::Pcg32& rng) {
 
 std::uint64_t poisson(double mean, core::Pcg32& rng) {
   if (!(mean > 0.0)) return 0;
+  if (!(mean <= 0x1.0p52))
+    throw std::invalid_argument("poisson: the mean must be finite and at most 2^52 (got " + std::to_string(mean) + ")");
   if (mean < 10.0) {
     // Multiply uniforms until the product falls below exp(-mean).
     const double limit = std::exp(-mean);

@@ -17,8 +17,15 @@ namespace {
 
 constexpr double planck_J_s = 6.62607015e-34;
 constexpr double light_speed_m_s = 299792458.0;
-// Stream keys of the fixed patterns (the "image" index of their PCG32 streams).
+// Stream keys of the fixed patterns (the "image" index of their PCG32 streams), and the tag
+// mixed into the noise seed so that the sensor's streams are never the renderer's (which
+// are keyed by render.seed, image and pixel alike).
 constexpr std::uint64_t prnu_stream = 0x50524e55ull, dsnu_stream = 0x44534e55ull;
+constexpr std::uint64_t noise_tag = 0x53454e534f52ull;  // "SENSOR"
+
+/// Digital numbers: rounded half up, clipped to the ADC's range (the one rounding of both the
+/// frames and the saturation value).
+double to_dn(double analog_dn, double top) { return std::clamp(std::floor(analog_dn + 0.5), 0.0, top); }
 
 }  // namespace
 
@@ -62,7 +69,8 @@ Sensor::Sensor(const SensorParameters& params, const model::Camera& camera) : pa
   if (params_.pixel_pitch_um > 0.0) {
     pitch_um_ = params_.pixel_pitch_um;
   } else if (cp.focal_length_mm > 0.0) {
-    pitch_um_ = 1e3 * cp.focal_length_mm / in.fx_px;
+    // The pixel's sides f / fx and f / fy (not square when fx != fy); its area's root.
+    pitch_um_ = 1e3 * cp.focal_length_mm / std::sqrt(in.fx_px * in.fy_px);
   } else {
     throw std::invalid_argument("sensor: the pixel pitch is unknown (give sensor.pixel_pitch_um, or the camera's focal length)");
   }
@@ -108,14 +116,14 @@ Sensor::Sensor(const SensorParameters& params, const model::Camera& camera) : pa
 }
 
 double Sensor::saturation_dn() const {
-  return std::min(static_cast<double>(max_dn()), std::round(params_.gain_dn_per_e * params_.full_well_e + params_.black_level_dn));
+  return to_dn(params_.gain_dn_per_e * params_.full_well_e + params_.black_level_dn, max_dn());
 }
 
 double Sensor::mean_dn(double radiance, int x, int y, double exposure_ms) const {
   const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
   const double scale = exposure_ms / params_.exposure_ms;
   const double electrons = params_.quantum_efficiency * photons_per_radiance_[k] * scale * radiance * (1.0 + prnu_[k]);
-  const double dark = std::max(0.0, params_.dark_current_e_per_s * 1e-3 * exposure_ms + dsnu_[k]);
+  const double dark = params_.dark_current_e_per_s * 1e-3 * exposure_ms + dsnu_[k];
   const double signal = std::min(params_.full_well_e, std::max(0.0, electrons) + dark);
   return std::clamp(params_.gain_dn_per_e * signal + params_.black_level_dn, 0.0, static_cast<double>(max_dn()));
 }
@@ -127,25 +135,30 @@ std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, do
   std::vector<std::uint16_t> dn(radiance.size());
   const double scale = exposure_ms / params_.exposure_ms;
   const double dark_mean = params_.dark_current_e_per_s * 1e-3 * exposure_ms;
+  // Means beyond saturation need no exact draw: capped far above the full well, where the
+  // signal is clipped anyway (and a Poisson mean stays finite and exact in doubles).
+  const double mean_cap = 4.0 * params_.full_well_e + 1e6;
   const double top = max_dn();
+  const std::uint64_t noise_key = core::mix64(params_.noise_seed ^ noise_tag);
   tbb::parallel_for(tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y != rows.end(); ++y) {
       // The row's offset, this frame (its own stream: sample 1 of the row's key).
-      core::Pcg32 row_rng(params_.noise_seed, image_index, static_cast<std::uint64_t>(y), 1);
+      core::Pcg32 row_rng(noise_key, image_index, static_cast<std::uint64_t>(y), 1);
       const double row_offset = params_.row_noise_e * standard_normal(row_rng);
       for (int x = 0; x < width_; ++x) {
         const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
-        core::Pcg32 rng(params_.noise_seed, image_index, k, 0);
-        const double mean_e = params_.quantum_efficiency * photons_per_radiance_[k] * scale *
-                              std::max(0.0f, radiance[k]) * (1.0 + prnu_[k]);
-        // Photo-electrons and dark electrons, both Poisson: their sum is Poisson of the
-        // summed means, drawn at once.
-        const double charge = static_cast<double>(poisson(std::max(0.0, mean_e) + std::max(0.0, dark_mean + dsnu_[k]), rng));
+        core::Pcg32 rng(noise_key, image_index, k, 0);
+        // Radiance below 0 or not a number counts as 0.
+        const double l = radiance[k] > 0.0f ? static_cast<double>(radiance[k]) : 0.0;
+        const double mean_e = params_.quantum_efficiency * photons_per_radiance_[k] * scale * l * (1.0 + prnu_[k]);
+        // Photo-electrons and dark-current electrons, both Poisson: their sum is Poisson of
+        // the summed means, drawn at once; the DSNU is the pixel's fixed offset on top.
+        const double charge = static_cast<double>(poisson(std::min(mean_cap, std::max(0.0, mean_e) + dark_mean), rng)) + dsnu_[k];
         const double read = params_.read_noise_e * standard_normal(rng);
         // The read chain saturates at the full well's signal; below, the noise may take the
         // signal under the black level (the ADC clips at 0).
         const double signal = std::min(charge + read + row_offset, params_.full_well_e);
-        dn[k] = static_cast<std::uint16_t>(std::clamp(std::nearbyint(params_.gain_dn_per_e * signal + params_.black_level_dn), 0.0, top));
+        dn[k] = static_cast<std::uint16_t>(to_dn(params_.gain_dn_per_e * signal + params_.black_level_dn, top));
       }
     }
   });
@@ -153,13 +166,15 @@ std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, do
 }
 
 double Sensor::auto_exposure_ms(const std::vector<float>& radiance) const {
+  if (radiance.size() != photons_per_radiance_.size())
+    throw std::invalid_argument("Sensor::auto_exposure_ms: the radiance image is not the sensor's size");
   if (!params_.auto_exposure_target_dn) return params_.exposure_ms;
   const double target = *params_.auto_exposure_target_dn;
   auto level = [&](double t) {
     double sum = 0.0;
     for (int y = 0; y < height_; ++y)
       for (int x = 0; x < width_; ++x)
-        sum += mean_dn(radiance[static_cast<std::size_t>(y) * width_ + x], x, y, t) - params_.black_level_dn;
+        sum += mean_dn(std::max(0.0f, radiance[static_cast<std::size_t>(y) * width_ + x]), x, y, t) - params_.black_level_dn;
     return sum / static_cast<double>(radiance.size());
   };
   double lo = params_.auto_exposure_min_ms, hi = params_.auto_exposure_max_ms;

@@ -15,7 +15,8 @@ namespace eyeray::sensor {
 /// A standard normal variate (inverse CDF of one uniform).
 double standard_normal(core::Pcg32& rng);
 
-/// A Poisson variate of mean `mean` (>= 0; 0 gives 0).
+/// A Poisson variate of mean `mean` (>= 0; 0 gives 0; above 2^52, or not finite:
+/// std::invalid_argument).
 std::uint64_t poisson(double mean, core::Pcg32& rng);
 
 }  // namespace eyeray::sensor

@@ -6,10 +6,10 @@
 //                           the natural vignetting at field angle theta)
 //   photons per pixel       mu_p = E A t_exp lambda / (h c)
 //   electrons               mu_e = eta mu_p (1 + prnu_ij)
-//   dark electrons          mu_d = I_dark t_exp + dsnu_ij;  the charge ~ Poisson(mu_e + mu_d)
+//   dark electrons          mu_d = I_dark t_exp;  the charge ~ Poisson(mu_e + mu_d) + dsnu_ij
 //   signal (e-)             min(e + d + read noise + row noise (normal), full well)
 //   digital number          y = clamp(round(K signal + black), 0, 2^bits - 1)
-// so that var(y) = K^2 (sigma_d^2 + mu_e) + sigma_q^2 and mu_y = K (mu_e + mu_d) + black,
+// so that var(y) = K^2 (sigma_d^2 + mu_e) + sigma_q^2 and mu_y = K (mu_e + mu_d + dsnu) + black,
 // EMVA 1288's eqs. (6) and (9). The fixed patterns (PRNU, DSNU) are drawn from the camera's
 // seed, once per sensor, the same in every frame; the temporal noise (shot, dark shot, read,
 // row) from the noise seed and the image index, one stream per pixel (and per row), so a
@@ -38,7 +38,7 @@ struct SensorParameters {
   double lens_transmittance = 0.9;      ///< tau
   double pixel_pitch_um = 0.0;          ///< 0: the camera's (focal length / fx)
   double dark_current_e_per_s = 5.0;
-  double read_noise_e = 7.0;            ///< sigma_d: temporal dark noise
+  double read_noise_e = 7.0;            ///< the read chain's temporal noise
   double dsnu_e = 1.5;                  ///< sigma of the dark signal non-uniformity
   double prnu = 0.005;                  ///< sigma of the photo-response non-uniformity (fraction)
   double row_noise_e = 0.7;             ///< sigma of a row's offset, per frame (line noise)
