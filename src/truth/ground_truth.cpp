@@ -343,11 +343,13 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
   return out;
 }
 
-PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
-                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes) {
+namespace {
+
+/// The visible pupil area against an index of the occluders built once (see below).
+PupilArea pupil_area_with(const model::Camera& camera, const model::Eye& eye, const IndexedFace& indexed, int rings,
+                          int sectors) {
   PupilArea out;
   if (rings < 1 || sectors < 3) return out;
-  const IndexedFace indexed(face, other_eyes);
   const auto& g = eye.geometry();
   const double z = g.iris_plane_z_mm();
   // Images of the grid's corners: ring i at radius R i / rings, sector j at angle 2 pi j / sectors.
@@ -382,6 +384,14 @@ PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye,
     }
   out.visible_fraction = out.area_px2 > 0.0 ? out.visible_area_px2 / out.area_px2 : 0.0;
   return out;
+}
+
+}  // namespace
+
+PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
+                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes) {
+  if (rings < 1 || sectors < 3) return {};
+  return pupil_area_with(camera, eye, IndexedFace(face, other_eyes), rings, sectors);
 }
 
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
@@ -419,11 +429,13 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
   for (std::size_t i = 0; i < leds.size(); ++i)
     t.glints.push_back(compute_glint(camera, eye, leds[i], static_cast<int>(i)));
 
+  // The occluders (the face and any other eye), indexed once for the points, the glints and
+  // the visible pupil area.
+  const IndexedFace indexed(face, other_eyes);
   if (!face.empty() || !other_eyes.empty()) {
     // Occlusion by the face (and any other eye): the light leaves the eye's surface towards
     // the camera.
     const Vec3 camera_position = camera.position_world();
-    const IndexedFace indexed(face, other_eyes);
     auto occlude = [&](ContourPoint& p) {
       if (!p.path_found && p.through_cornea) return;
       p.unoccluded_by_face = !indexed.segment_hits(p.surface_world, camera_position);
@@ -448,7 +460,7 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
     }
   }
   if (options.pupil_area_rings > 0)
-    t.pupil_area = compute_pupil_area(camera, eye, face, options.pupil_area_rings, options.pupil_area_sectors, other_eyes);
+    t.pupil_area = pupil_area_with(camera, eye, indexed, options.pupil_area_rings, options.pupil_area_sectors);
   if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points, other_eyes);
   return t;
 }
