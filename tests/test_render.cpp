@@ -511,6 +511,20 @@ TEST(Render, PixelLensInverseIsWithinAMicroPixel) {
   }
 }
 
+/// Renders the scene with its settings (skip_empty_pixels on) and again with the shortcuts
+/// off, expects the two images bit for bit the same, and returns the first.
+std::vector<float> expect_skipping_changes_nothing(const scene::Scene& s, const render::RayTracer& tracer) {
+  const auto eyes = scene::scene_eyes(s);
+  const render::Integrator skipping(s.camera, eyes, s.leds, tracer, s.materials, s.render);
+  auto settings = s.render;
+  settings.skip_empty_pixels = false;
+  const render::Integrator tracing(s.camera, eyes, s.leds, tracer, s.materials, settings);
+  const auto a = skipping.render(), b = tracing.render();
+  EXPECT_EQ(a.size(), b.size());
+  if (a.size() == b.size()) EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+  return a;
+}
+
 // Pixels whose ray bundle misses every bounding ball are set without tracing; the image is
 // bit-identical to the traced one (so the bound is conservative), and the skip does happen.
 // Scenes: depth of field with distortion and an LED in view; a pinhole with the eye at the
@@ -534,12 +548,7 @@ TEST(Render, SkippedEmptyPixelsAreExact) {
   for (const char* json : scenes) {
     auto s = make_scene(json);
     const render::RayTracer tracer(s.eye, s.leds);
-    const render::Integrator skipping(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
-    s.render.skip_empty_pixels = false;
-    const render::Integrator tracing(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
-    const auto a = skipping.render(), b = tracing.render();
-    ASSERT_EQ(a.size(), b.size());
-    EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+    const auto a = expect_skipping_changes_nothing(s, tracer);
     // Count the skipped pixels independently of the image: those the bound declares empty.
     int skipped = 0;
     const auto& g = s.eye.geometry();
@@ -567,12 +576,7 @@ TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
       "render": {"samples_per_pixel": 16, "shading_samples_per_pixel": 4}})");
   ASSERT_FALSE(s.face.hairs.empty());
   const render::RayTracer tracer(s.eye, s.leds, s.face);
-  const render::Integrator skipping(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
-  s.render.skip_empty_pixels = false;
-  const render::Integrator tracing(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
-  const auto a = skipping.render(), b = tracing.render();
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+  const auto a = expect_skipping_changes_nothing(s, tracer);
   // Both kinds of pixel occur: some see the eye (their bundle meets its balls), some do not.
   std::vector<render::BoundingSphere> balls;
   for (const auto& b : tracer.specular_bounding_balls()) balls.push_back({b.centre, b.radius});
@@ -584,6 +588,37 @@ TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
   std::cout << face_only << " of " << a.size() << " pixels see only the face\n";
   EXPECT_GT(face_only, static_cast<int>(a.size() / 10));
   EXPECT_LT(face_only, static_cast<int>(a.size() * 9 / 10));
+  // The search of the eyes and LEDs alone (which the non-shading samples use) against the
+  // full search, along each pixel centre's ray: where the full search meets the eye or an
+  // LED, the eyes-only search meets the same surface at the same distance; where it meets the
+  // face first, the face lies before any eyes-only hit. Both cases occur.
+  int same = 0, face_first = 0;
+  for (int y = 0; y < in.height_px; ++y)
+    for (int x = 0; x < in.width_px; ++x) {
+      const auto m = s.camera.pixel_to_normalized({double(x), double(y)});
+      if (!m) continue;
+      const Vec3 o = s.camera.position_world();
+      const Vec3 d = s.camera.direction_to_world(Vec3(m->x(), m->y(), 1.0)).normalized();
+      const auto full = tracer.intersect(o, d), eyes_only = tracer.intersect_eyes_and_leds(o, d);
+      if (!full) {
+        EXPECT_FALSE(eyes_only.has_value());
+        continue;
+      }
+      if (full->surface == render::Surface::skin || full->surface == render::Surface::hair) {
+        if (eyes_only) {
+          EXPECT_LE(full->t, eyes_only->t + 1e-4);
+          ++face_first;
+        }
+        continue;
+      }
+      ASSERT_TRUE(eyes_only.has_value());
+      EXPECT_EQ(eyes_only->surface, full->surface);
+      EXPECT_EQ(eyes_only->t, full->t);
+      ++same;
+    }
+  std::cout << same << " rays meet the eye or an LED first, " << face_first << " meet the face before the eye\n";
+  EXPECT_GT(same, 1000);
+  EXPECT_GT(face_first, 1000);
 }
 
 // The bound itself against brute force: for pixels it declares empty, rays through a grid of

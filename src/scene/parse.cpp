@@ -627,7 +627,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
       // The eyes where the head's face is made for them: beside the nose, inside the face's
       // sides (20 mm of skin beyond each eye's centre), level with the head's origin.
       const Vec3 o = scene.head->eye_offset_mm;
-      const double x_max = 0.45 * scene.head_shape->breadth_mm - 20.0;
+      const double x_max = model::HeadShape::x_extent_mm(*scene.head_shape) - 20.0;
       if (!(std::abs(o.x()) >= 20.0 && std::abs(o.x()) <= x_max && std::abs(o.y()) <= 10.0 && std::abs(o.z()) <= 5.0))
         problems.add("head.eye_offset_mm = " + show_vec3(o) + ": with face.head, |x| must lie in [20, " + num(x_max) +
                      "] (0.45 face.head.breadth_mm - 20), |y| <= 10 and |z| <= 5");

@@ -61,13 +61,9 @@ class HeadShape {
   /// face shape there (the brow, the nose bridge, the cheek and the temple around the eye on
   /// that side). nullopt where the body does not reach (there is no face there either).
   std::optional<double> face_z(double x_mm, double y_mm, double periocular_z) const;
-  /// The face's shape before it is set on the body (for tests and the docs' figures).
-  double face_features_z(double x_mm, double y_mm, double periocular_z) const;
-  /// The weight of the face's own shape against the body's: 1 within 0.65 of the way to the
-  /// face's outline (an ellipse), falling smoothly to 0 on it.
-  double face_weight(double x_mm, double y_mm) const;
   /// The height field's extent: |x| <= x_extent_mm, y in [y_min_mm, y_max_mm].
-  double x_extent_mm() const { return 0.45 * params_.breadth_mm; }
+  static double x_extent_mm(const HeadShapeParameters& params) { return 0.45 * params.breadth_mm; }
+  double x_extent_mm() const { return x_extent_mm(params_); }
   double y_min_mm() const { return -params_.chin_mm - 12.0; }
   double y_max_mm() const { return params_.vertex_mm - 20.0; }
 
@@ -75,6 +71,11 @@ class HeadShape {
   TriangleMesh body_mesh(const core::Mat3& rotation_world_from_head, const core::Vec3& origin_world) const;
 
  private:
+  /// The face's shape before it is set on the body.
+  double face_features_z(double x_mm, double y_mm, double periocular_z) const;
+  /// The weight of the face's own shape against the body's: 1 within 0.65 of the way to the
+  /// face's outline (an ellipse), falling smoothly to 0 on it.
+  double face_weight(double x_mm, double y_mm) const;
   double signed_distance(const core::Vec3& p_head, bool orbits) const;
   std::optional<double> front_z(double x_mm, double y_mm, bool orbits, double level) const;
   HeadShapeParameters params_;

@@ -3,7 +3,9 @@
 // Poisson distribution (Knuth's multiplication method below a mean of
 // 10; Hormann's transformed rejection with squeeze, PTRS, above: W. Hormann, "The transformed
 // rejection method for generating Poisson random variables", Insurance: Mathematics and
-// Economics 12, 1993, as numpy implements it).
+// Economics 12, 1993, as numpy implements it). Written here rather than taken from <random>:
+// the standard library's distributions are implementation-defined, and eyeray's frames must
+// be the same from the same seeds wherever they are drawn.
 #pragma once
 
 #include <cstdint>
