@@ -30,6 +30,7 @@ add_library(eyeray
   src/model/eye.cpp
   src/model/camera.cpp
   src/model/led.cpp
+  src/model/motion.cpp
   src/model/sphere_paths.cpp
   src/model/eyelids.cpp
   src/model/eyelashes.cpp
@@ -41,6 +42,7 @@ add_library(eyeray
   src/scene/json_reader.cpp
   src/scene/parse.cpp
   src/scene/build.cpp
+  src/scene/motion.cpp
   src/io/atomic_file.cpp
   src/io/truth_json.cpp
   src/io/png.cpp
@@ -57,6 +59,7 @@ add_library(eyeray
   src/render/materials.cpp
   src/render/integrator.cpp
   src/pipeline/render_job.cpp
+  src/pipeline/scene_renderer.cpp
   src/pipeline/sequence.cpp
 )
 target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

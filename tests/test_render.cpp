@@ -521,7 +521,9 @@ std::vector<float> expect_skipping_changes_nothing(const scene::Scene& s, const 
   const render::Integrator tracing(s.camera, eyes, s.leds, tracer, s.materials, settings);
   const auto a = skipping.render(), b = tracing.render();
   EXPECT_EQ(a.size(), b.size());
-  if (a.size() == b.size()) EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+  if (a.size() == b.size()) {
+    EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(float)));
+  }
   return a;
 }
 

@@ -141,8 +141,12 @@ TEST(Sensor, PhotonTransferCurveGivesTheGainAndTheDarkNoise) {
     // EMVA 1288 measures the dark noise only where it is at least about 0.5 DN (else the
     // quantisation is not the uniform 1/12 DN^2). The machine-vision preset's is 0.9 DN; the
     // 8-bit webcam's is 0.2 DN, so for it only the gain is measured.
-    if (std::sqrt(dark_var) >= 0.5) EXPECT_NEAR(sigma_d / sigma_d_model, 1.0, 0.05) << preset;
-    if (std::string(preset) == "machine_vision_nir") EXPECT_GE(std::sqrt(dark_var), 0.5);
+    if (std::sqrt(dark_var) >= 0.5) {
+      EXPECT_NEAR(sigma_d / sigma_d_model, 1.0, 0.05) << preset;
+    }
+    if (std::string(preset) == "machine_vision_nir") {
+      EXPECT_GE(std::sqrt(dark_var), 0.5);
+    }
   }
 }
 

@@ -17,6 +17,7 @@
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/render_job.hpp"
+#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/pipeline/sequence.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
@@ -194,11 +195,7 @@ int main(int argc, char** argv) {
                 << " s (total " << report.total_seconds << " s) into " << output_directory << "\n";
       return 0;
     }
-    const auto truth = eyeray::scene::scene_ground_truth(scene);
-    std::optional<eyeray::truth::GroundTruth> second;
-    if (scene.second_eye) second = eyeray::scene::scene_ground_truth(scene, 1);
-    const std::string text =
-        eyeray::io::truth_to_json(scene, description.eye_preset, truth, second ? &*second : nullptr).dump(2) + "\n";
+    const std::string text = eyeray::pipeline::truth_document(description, scene).dump(2) + "\n";
     if (output_file.empty() || output_file == "-") {
       std::cout << text;
     } else {

@@ -223,4 +223,45 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
   return j;
 }
 
+json motion_truth_to_json(const scene::MotionDescription& motion, const scene::MotionTruth& t, int face_keys) {
+  auto ellipse_or_null = [](const std::optional<truth::EllipseFit>& fit) -> json {
+    return fit ? ellipse_to_json(fit->ellipse) : json(nullptr);
+  };
+  json eyes = json::array();
+  for (std::size_t k = 0; k < t.start.ellipse.size(); ++k) {
+    json rows = json::array();
+    for (const auto& r : t.rows)
+      rows.push_back({{"y_px", r.y_px}, {"time_ms", r.t_ms}, {"pupil_ellipse", ellipse_or_null(r.ellipse[k])}});
+    eyes.push_back({{"fick_deg", vec(t.fick_deg[k])},
+                    {"angular_speed_deg_s", t.angular_speed_deg_s[k]},
+                    {"pupil_ellipse_start", ellipse_or_null(t.start.ellipse[k])},
+                    {"pupil_ellipse_end", ellipse_or_null(t.end.ellipse[k])},
+                    {"mean_pupil_centre_px", t.mean_centre_px[k] ? vec(*t.mean_centre_px[k]) : json(nullptr)},
+                    {"rows", rows}});
+  }
+  json saccade = nullptr;
+  if (motion.eye.saccade) {
+    const auto& s = *motion.eye.saccade;
+    saccade = {{"amplitude_deg", s.amplitude_deg},
+               {"direction_deg", s.direction_deg},
+               {"onset_ms", s.onset_ms},
+               {"duration_ms", s.resolved_duration_ms()},
+               {"peak_velocity_deg_s", s.peak_velocity_deg_s()},
+               {"profile", "minimum jerk (Flash & Hogan 1985)"}};
+  }
+  return {{"shutter", t.row_time_ms > 0.0 ? "rolling" : "global"},
+          {"exposure_ms", t.exposure_ms},
+          {"row_time_ms", t.row_time_ms},
+          {"span_ms", t.span_ms},
+          {"truth_time_ms", t.truth_time_ms},
+          {"start_time_ms", t.start.t_ms},
+          {"end_time_ms", t.end.t_ms},
+          {"face_keys", face_keys},
+          {"saccade", saccade},
+          {"eye_rate_deg_s", json::array({motion.eye.horizontal_deg_s, motion.eye.vertical_deg_s})},
+          {"head", {{"velocity_mm_s", vec(motion.head.velocity_mm_s)},
+                    {"angular_velocity_deg_s", vec(motion.head.angular_velocity_deg_s)}}},
+          {"eyes", eyes}};
+}
+
 }  // namespace eyeray::io

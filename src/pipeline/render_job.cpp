@@ -10,6 +10,7 @@
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/png.hpp"
 #include "eyeray/io/truth_json.hpp"
+#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/ray_tracer.hpp"
@@ -145,19 +146,25 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
     return dir / name;
   };
 
-  const truth::GroundTruth truth =
-      scene::scene_ground_truth(scene);
+  // A scene in motion renders over its exposure; its truth and its label, coverage, depth and
+  // normal images are of the still scene at the frame's mid-point (its own tracer).
+  const SceneRenderer renderer(description, scene);
+  const scene::Scene& truth_scene = renderer.truth_scene();
+  const truth::GroundTruth truth = scene::scene_ground_truth(truth_scene);
   std::optional<truth::GroundTruth> second_truth;
-  if (scene.second_eye) second_truth = scene::scene_ground_truth(scene, 1);
-  io::write_text_atomically(add("truth.json"),
-                            io::truth_to_json(scene, description.eye_preset, truth, second_truth ? &*second_truth : nullptr).dump(2) + "\n");
+  if (truth_scene.second_eye) second_truth = scene::scene_ground_truth(truth_scene, 1);
+  nlohmann::json truth_json =
+      io::truth_to_json(truth_scene, description.eye_preset, truth, second_truth ? &*second_truth : nullptr);
+  if (renderer.motion()) truth_json["motion"] = motion_truth_document(*renderer.motion(), truth_scene);
+  io::write_text_atomically(add("truth.json"), truth_json.dump(2) + "\n");
 
-  const auto eyes = scene::scene_eyes(scene);
-  const render::RayTracer tracer(eyes, scene.leds, scene.face);
-  const render::Integrator integrator(scene.camera, eyes, scene.leds, tracer, scene.materials, scene.render);
+  const render::Integrator& integrator = renderer.integrator();
   const auto t_radiance = Clock::now();
-  const std::vector<float> radiance = integrator.render(options.progress);
+  const std::vector<float> radiance = renderer.render(options.progress);
   report.radiance_seconds = seconds_since(t_radiance);
+  std::optional<render::RayTracer> still_tracer;
+  if (renderer.motion()) still_tracer.emplace(scene::scene_eyes(truth_scene), truth_scene.leds, truth_scene.face);
+  const render::RayTracer& tracer = still_tracer ? *still_tracer : renderer.tracer();
 
   const auto t_aux = Clock::now();
   io::write_exr(add("radiance.exr"), width, height, {{"Y", radiance}});
@@ -169,7 +176,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
     sensor_frame = write_sensor_frame(*description.sensor, scene.camera, radiance, scene.render.image_index, add("sensor.png"));
 
   const render::CoverageImage coverage =
-      render::render_coverage(scene.camera, tracer, scene.eye.geometry().cornea_refractive_index, {},
+      render::render_coverage(truth_scene.camera, tracer, scene.eye.geometry().cornea_refractive_index, {},
                               scene.render.coverage_samples_per_axis);
   std::vector<std::uint16_t> labels(coverage.label.begin(), coverage.label.end());
   io::write_png_gray(add("labels.png"), width, height, 8, labels);
@@ -233,6 +240,14 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
        }()},
       {"eyes", {{"none", 0}, {"first", 1}, {"second", 2}}},
       {"sensor", sensor_frame ? sensor_json(*description.sensor, *sensor_frame) : nlohmann::json(nullptr)},
+      {"motion", renderer.motion()
+                     ? nlohmann::json{{"shutter", renderer.motion()->row_time_ms() > 0.0 ? "rolling" : "global"},
+                                      {"exposure_ms", renderer.motion()->exposure_ms()},
+                                      {"row_time_ms", renderer.motion()->row_time_ms()},
+                                      {"span_ms", renderer.motion()->span_ms()},
+                                      {"face_keys", renderer.motion()->key_times_ms().size()},
+                                      {"still_images_at_ms", renderer.motion()->frame_mid_ms()}}
+                     : nlohmann::json(nullptr)},
       {"threads", options.threads},
       {"timing_s", {{"radiance", report.radiance_seconds}, {"auxiliary", report.auxiliary_seconds},
                     {"total", seconds_since(t0)}}}};

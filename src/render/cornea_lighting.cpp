@@ -64,7 +64,7 @@ double refraction_jacobian(const Vec3& x, const Vec3& p, const Vec3& y, const Ve
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
                                  const core::Vec2& u, double surface_index,
-                                 CorneaSamplingPoint* sampling_point) {
+                                 CorneaSamplingPoint* sampling_point, const Instant* at) {
   const auto& g = eye.geometry();
   const double n = g.cornea_refractive_index, r = g.cornea_radius_mm;
   const Vec3 k = eye.cornea_centre_world();
@@ -101,7 +101,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
     // Shared only when the centre connects: otherwise the next shading point solves again
     // rather than inherit the (noisier) cap-only sampling.
     if (sampling_point && solved.connects) *sampling_point = solved;
-    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved);
+    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved, at);
   }
   const bool have_cone = sampling_point->connects;
   const Vec3 p0 = sampling_point->point;
@@ -151,7 +151,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
   // segment stays inside both (convex) balls, where no surface of the eye lies, and leaves
   // the iris plane at once.
   const Vec3 out_dir = (y - p).normalized();
-  const auto hit = tracer.intersect(p, out_dir, 1e-6);
+  const auto hit = tracer.intersect(p, out_dir, 1e-6, 1e30, at);
   if (!hit || hit->surface != Surface::led || hit->led_index != led_index) return 0.0;
 
   // Fresnel transmission where the light enters the cornea, at the outside angle.

@@ -26,6 +26,7 @@ void error_callback(void* user, RTCError code, const char* message) {
 
 struct QueryContext {
   RTCIntersectContext base;  // must come first: Embree passes &base to the callbacks
+  const EyePose* poses = nullptr;  // the eyes at the query's moment (nullptr: as built)
   Vec3 origin, dir;
   double t_min = 0.0, t_best = 0.0;
   int best_primitive = -1;  // the hit is completed (point, normal) once, after the traversal
@@ -36,7 +37,7 @@ static_assert(std::is_standard_layout_v<QueryContext>);
 /// One analytic surface of the scene.
 struct Primitive {
   Surface surface;
-  Vec3 centre;        // sphere centre, or the pupil centre for the iris plane
+  Vec3 centre;        // an LED's centre (an eye's surfaces take theirs from its pose)
   double radius;      // sphere radius, or the iris radius
   int led_index = -1;
   int eye = 0;        // which eye (for the eye's surfaces)
@@ -69,7 +70,7 @@ void cap_box(const Vec3& k, double r, const Vec3& a, double h, Vec3& lower, Vec3
 
 /// Everything a callback needs, shared by all primitives.
 struct EyeData {
-  Vec3 cornea_centre, eyeball_centre, optical_axis;
+  EyePose pose;  // as built (the first key's)
   double cornea_radius = 0.0, eyeball_radius = 0.0, limbus_z_rel_cornea = 0.0;
   double pupil_radius = 0.0;
 };
@@ -101,10 +102,29 @@ void consider(QueryContext& ctx, double t, int primitive) {
   }
 }
 
+/// The pose of a primitive's eye at the query's moment.
+const EyePose& pose_of(const SceneData& data, const Primitive& prim, const QueryContext& ctx) {
+  return ctx.poses ? ctx.poses[prim.eye] : data.eyes[prim.eye].pose;
+}
+
+/// A primitive's centre: the LED's, or from its eye's pose (the corneal or eyeball sphere's
+/// centre, the pupil centre for the iris plane).
+const Vec3& centre_of(const Primitive& prim, const EyePose& pose) {
+  switch (prim.surface) {
+    case Surface::cornea: return pose.cornea_centre;
+    case Surface::sclera: return pose.eyeball_centre;
+    case Surface::iris:
+    case Surface::pupil: return pose.pupil_centre;
+    default: return prim.centre;
+  }
+}
+
 /// Tests one primitive: records its nearest valid hit in (t_min, t_best).
 void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
   const Primitive& prim = data.primitives[index];
-  const EyeData& eye = data.eyes[prim.eye];
+  const EyePose& eye = pose_of(data, prim, ctx);
+  const Vec3& centre = centre_of(prim, eye);
+  const EyeData& shape = data.eyes[prim.eye];
   const Vec3& o = ctx.origin;
   const Vec3& d = ctx.dir;
   switch (prim.surface) {
@@ -112,16 +132,16 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
     case Surface::sclera:
     case Surface::led: {
       double t[2];
-      if (!sphere_roots(o, d, prim.centre, prim.radius, t[0], t[1])) return;
+      if (!sphere_roots(o, d, centre, prim.radius, t[0], t[1])) return;
       for (const double ti : t) {
         if (!(ti > ctx.t_min && ti < ctx.t_best)) continue;
         if (prim.surface != Surface::led) {
           const Vec3 p = o + ti * d;
           if (prim.surface == Surface::cornea &&
-              (p - eye.cornea_centre).dot(eye.optical_axis) <= eye.limbus_z_rel_cornea)
+              (p - eye.cornea_centre).dot(eye.optical_axis) <= shape.limbus_z_rel_cornea)
             continue;  // the part of the corneal sphere inside the eyeball is not a surface
           if (prim.surface == Surface::sclera &&
-              (p - eye.cornea_centre).squaredNorm() <= eye.cornea_radius * eye.cornea_radius)
+              (p - eye.cornea_centre).squaredNorm() <= shape.cornea_radius * shape.cornea_radius)
             continue;  // the part of the eyeball sphere under the cornea is not a surface
         }
         consider(ctx, ti, index);
@@ -133,9 +153,9 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
     case Surface::pupil: {
       const double denom = d.dot(eye.optical_axis);
       if (std::abs(denom) < 1e-300) return;
-      const double ti = (prim.centre - o).dot(eye.optical_axis) / denom;
+      const double ti = (centre - o).dot(eye.optical_axis) / denom;
       if (!(ti > ctx.t_min && ti < ctx.t_best)) return;
-      if ((o + ti * d - prim.centre).squaredNorm() > prim.radius * prim.radius) return;
+      if ((o + ti * d - centre).squaredNorm() > prim.radius * prim.radius) return;
       consider(ctx, ti, index);
       return;
     }
@@ -148,7 +168,8 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
 /// The hit record of the best primitive at distance t.
 SurfaceHit complete_hit(const SceneData& data, const QueryContext& ctx) {
   const Primitive& prim = data.primitives[ctx.best_primitive];
-  const EyeData& eye = data.eyes[prim.eye];
+  const EyePose& eye = pose_of(data, prim, ctx);
+  const Vec3& centre = centre_of(prim, eye);
   SurfaceHit h;
   h.surface = prim.surface;
   h.eye_index = prim.eye;
@@ -156,12 +177,12 @@ SurfaceHit complete_hit(const SceneData& data, const QueryContext& ctx) {
   h.point = ctx.origin + ctx.t_best * ctx.dir;
   h.led_index = prim.led_index;
   if (prim.surface == Surface::iris || prim.surface == Surface::pupil) {
-    const double rho = (h.point - prim.centre).norm();
-    h.surface = rho < eye.pupil_radius ? Surface::pupil : Surface::iris;
+    const double rho = (h.point - centre).norm();
+    h.surface = rho < data.eyes[prim.eye].pupil_radius ? Surface::pupil : Surface::iris;
     h.normal = eye.optical_axis;
     h.iris_radius_mm = rho;
   } else {
-    h.normal = (h.point - prim.centre) / prim.radius;
+    h.normal = (h.point - centre) / prim.radius;
   }
   return h;
 }
@@ -228,54 +249,120 @@ struct RayTracer::Impl {
   SceneData data;
   unsigned eye_geometry_id = 0;
   std::vector<unsigned> mesh_geometry_ids;  // Embree id of each triangle mesh, in order
-  std::vector<model::TriangleMesh> meshes;  // kept for the vertex normals and parts
+  std::vector<model::TriangleMesh> meshes;  // kept for the vertex normals and parts (the first key's)
+  /// Per mesh: its vertices and normals at the keys when it moves (empty when it is static).
+  struct MeshKeys {
+    std::vector<std::vector<Vec3>> positions, normals;
+  };
+  std::vector<MeshKeys> mesh_keys;
   unsigned hair_geometry_id = RTC_INVALID_GEOMETRY_ID;
+  bool face_moves = false;
   std::vector<RayTracer::Ball> balls, specular_balls;
 };
 
+EyePose EyePose::of(const model::Eye& eye) {
+  return {eye.cornea_centre_world(), eye.eyeball_centre_world(), eye.pupil_centre_world(), eye.optical_axis_world()};
+}
+
 const std::vector<RayTracer::Ball>& RayTracer::bounding_balls() const { return impl_->balls; }
 const std::vector<RayTracer::Ball>& RayTracer::specular_bounding_balls() const { return impl_->specular_balls; }
+bool RayTracer::face_moves() const { return impl_->face_moves; }
 
 RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face)
     : RayTracer(std::vector<const model::Eye*>{&eye}, leds, face) {}
 
 RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vector<model::Led>& leds,
                      const model::Face& face)
+    : RayTracer(std::vector<std::vector<const model::Eye*>>{eyes}, leds, std::vector<const model::Face*>{&face}) {}
+
+namespace {
+bool same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin());
+}
+bool same_pose(const EyePose& a, const EyePose& b) {
+  return a.cornea_centre == b.cornea_centre && a.eyeball_centre == b.eyeball_centre &&
+         a.pupil_centre == b.pupil_centre && a.optical_axis == b.optical_axis;
+}
+}  // namespace
+
+RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_keys,
+                     const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys)
     : impl_(std::make_unique<Impl>()) {
-  if (eyes.empty()) throw std::invalid_argument("RayTracer: no eye");
+  if (eyes_at_keys.empty() || eyes_at_keys.front().empty()) throw std::invalid_argument("RayTracer: no eye");
+  if (face_at_keys.size() != eyes_at_keys.size())
+    throw std::invalid_argument("RayTracer: the eyes and the face need the same keys");
+  const std::size_t key_count = eyes_at_keys.size();
+  const std::vector<const model::Eye*>& eyes = eyes_at_keys.front();
+  if (eyes.size() > 2) throw std::invalid_argument("RayTracer: at most two eyes");
+  const model::Face& face = *face_at_keys.front();
+  for (std::size_t k = 1; k < key_count; ++k)
+    if (eyes_at_keys[k].size() != eyes.size() || face_at_keys[k]->meshes.size() != face.meshes.size() ||
+        face_at_keys[k]->hairs.size() != face.hairs.size())
+      throw std::invalid_argument("RayTracer: the keys differ in their eyes, meshes or hairs");
   const std::vector<model::TriangleMesh>& meshes = face.meshes;
   SceneData& d = impl_->data;
+  // How far each eye reaches from its centre at any orientation: its eyeball, its corneal
+  // apex and the rim of its iris disc.
+  std::vector<bool> eye_moves(eyes.size(), false);
+  std::vector<double> eye_sweep(eyes.size(), 0.0);  // the farthest its centre gets from the first key's
+  std::vector<double> eye_step(eyes.size(), 0.0);   // the largest move of its centre between two keys
   for (std::size_t k = 0; k < eyes.size(); ++k) {
     const model::Eye& eye = *eyes[k];
     const auto& g = eye.geometry();
     EyeData e;
-    e.cornea_centre = eye.cornea_centre_world();
-    e.eyeball_centre = eye.eyeball_centre_world();
-    e.optical_axis = eye.optical_axis_world();
+    e.pose = EyePose::of(eye);
     e.cornea_radius = g.cornea_radius_mm;
     e.eyeball_radius = g.eyeball_radius_mm;
     e.limbus_z_rel_cornea = g.limbus_plane_z_mm() - g.cornea_centre_offset_mm;
     e.pupil_radius = g.pupil_radius_mm;
     d.eyes.push_back(e);
     const int ki = static_cast<int>(k);
-    d.primitives.push_back({Surface::cornea, e.cornea_centre, g.cornea_radius_mm, -1, ki});
-    d.primitives.push_back({Surface::sclera, e.eyeball_centre, g.eyeball_radius_mm, -1, ki});
-    d.primitives.push_back({Surface::iris, eye.pupil_centre_world(), g.iris_radius_mm, -1, ki});
+    d.primitives.push_back({Surface::cornea, Vec3::Zero(), g.cornea_radius_mm, -1, ki});
+    d.primitives.push_back({Surface::sclera, Vec3::Zero(), g.eyeball_radius_mm, -1, ki});
+    d.primitives.push_back({Surface::iris, Vec3::Zero(), g.iris_radius_mm, -1, ki});
+    for (std::size_t key = 1; key < key_count; ++key) {
+      const model::Eye& at_key = *eyes_at_keys[key][k];
+      eye_moves[k] = eye_moves[k] || !same_pose(EyePose::of(at_key), e.pose);
+      eye_sweep[k] = std::max(eye_sweep[k], (at_key.eyeball_centre_world() - e.pose.eyeball_centre).norm());
+      eye_step[k] = std::max(eye_step[k], (at_key.eyeball_centre_world() -
+                                           eyes_at_keys[key - 1][k]->eyeball_centre_world()).norm());
+    }
   }
+  auto reach_of = [&](std::size_t k) {
+    const auto& g = eyes[k]->geometry();
+    return std::max({g.eyeball_radius_mm, g.apex_z_mm(), std::hypot(g.iris_radius_mm, g.iris_plane_z_mm())});
+  };
   for (std::size_t i = 0; i < leds.size(); ++i)
     d.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
                             static_cast<int>(i)});
   for (Primitive& p : d.primitives) {
-    const EyeData& e = d.eyes[p.eye];
+    const EyePose& e = d.eyes[p.eye].pose;
+    if (p.surface != Surface::led && eye_moves[static_cast<std::size_t>(p.eye)]) {
+      // An eye in motion: the union of its reach's boxes at the keys, grown by the largest
+      // step between keys (its centre's path between two keys stays that close to them).
+      const std::size_t k = static_cast<std::size_t>(p.eye);
+      const double r = reach_of(k) + eye_step[k];
+      p.lower = Vec3::Constant(std::numeric_limits<double>::infinity());
+      p.upper = -p.lower;
+      for (std::size_t key = 0; key < key_count; ++key) {
+        const Vec3 c = eyes_at_keys[key][k]->eyeball_centre_world();
+        p.lower = p.lower.cwiseMin(c - Vec3::Constant(r));
+        p.upper = p.upper.cwiseMax(c + Vec3::Constant(r));
+      }
+      continue;
+    }
     switch (p.surface) {
       case Surface::cornea:
-        cap_box(p.centre, p.radius, e.optical_axis, e.limbus_z_rel_cornea, p.lower, p.upper);
+        cap_box(e.cornea_centre, p.radius, e.optical_axis, d.eyes[p.eye].limbus_z_rel_cornea, p.lower, p.upper);
         break;
       case Surface::iris:
       case Surface::pupil:
-        disc_box(p.centre, e.optical_axis, p.radius, p.lower, p.upper);
+        disc_box(e.pupil_centre, e.optical_axis, p.radius, p.lower, p.upper);
         break;
       case Surface::sclera:
+        p.lower = e.eyeball_centre - Vec3::Constant(p.radius);
+        p.upper = e.eyeball_centre + Vec3::Constant(p.radius);
+        break;
       case Surface::led:
         p.lower = p.centre - Vec3::Constant(p.radius);
         p.upper = p.centre + Vec3::Constant(p.radius);
@@ -317,63 +404,122 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
   // around the corneal cap (centred on the limbus circle's centre, reaching the limbus and
   // the apex: sqrt(rho_l^2 + (z_apex - z_l)^2)), each LED's sphere and each mesh's ball
   // (around its vertices' centroid); 1e-6 mm of margin, and 1e-3 mm more for the meshes'
-  // single-precision intersection.
-  for (const model::Eye* eye : eyes) {
+  // single-precision intersection. An eye in motion: one ball around its first key's centre
+  // that holds its reach wherever its centre goes.
+  for (std::size_t k = 0; k < eyes.size(); ++k) {
+    const model::Eye* eye = eyes[k];
     const auto& g = eye->geometry();
+    if (eye_moves[k]) {
+      impl_->balls.push_back({eye->eyeball_centre_world(), reach_of(k) + eye_sweep[k] + eye_step[k] + 1e-6});
+      continue;
+    }
     impl_->balls.push_back({eye->eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});
     impl_->balls.push_back({eye->limbus_centre_world(),
                             std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
   }
   for (const auto& led : leds) impl_->balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
   impl_->specular_balls = impl_->balls;
-  for (const auto& mesh : meshes) {
+  // A mesh or hair in motion moves linearly between its keys, so its vertices' balls at the
+  // keys hold it (a ball around the first key's centroid reaching every key's vertices).
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    const auto& mesh = meshes[i];
     if (mesh.positions.empty()) continue;
     Vec3 centroid = Vec3::Zero();
     for (const auto& p : mesh.positions) centroid += p / static_cast<double>(mesh.positions.size());
     double radius = 0.0;
-    for (const auto& p : mesh.positions) radius = std::max(radius, (p - centroid).norm());
+    for (std::size_t key = 0; key < key_count; ++key)
+      for (const auto& p : face_at_keys[key]->meshes[i].positions) radius = std::max(radius, (p - centroid).norm());
     impl_->balls.push_back({centroid, radius + 1e-3});
   }
-  for (const auto& hair : face.hairs) {
+  for (std::size_t h = 0; h < face.hairs.size(); ++h) {
+    const auto& hair = face.hairs[h];
     if (hair.points.empty()) continue;
     Vec3 centroid = Vec3::Zero();
     for (const auto& p : hair.points) centroid += p / static_cast<double>(hair.points.size());
     double radius = 0.0;
-    for (std::size_t i = 0; i < hair.points.size(); ++i)
-      radius = std::max(radius, (hair.points[i] - centroid).norm() + hair.radii_mm[i]);
+    for (std::size_t key = 0; key < key_count; ++key) {
+      const auto& at_key = face_at_keys[key]->hairs[h];
+      for (std::size_t i = 0; i < at_key.points.size(); ++i)
+        radius = std::max(radius, (at_key.points[i] - centroid).norm() + at_key.radii_mm[i]);
+    }
     impl_->balls.push_back({centroid, radius + 1e-3});
   }
-  // The face's meshes as Embree triangle geometry.
+  // The face's meshes as Embree triangle geometry: static, or one vertex buffer per key
+  // (Embree's linear motion blur, the ray's time in [0, 1] across the keys).
   impl_->meshes = meshes;
+  impl_->mesh_keys.assign(meshes.size(), {});
   d.has_meshes = !meshes.empty();
-  for (const auto& mesh : impl_->meshes) {
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    const auto& mesh = impl_->meshes[i];
+    bool moves = false;
+    for (std::size_t key = 1; key < key_count; ++key) {
+      const auto& at_key = face_at_keys[key]->meshes[i];
+      if (at_key.triangles != mesh.triangles || at_key.positions.size() != mesh.positions.size())
+        throw std::invalid_argument("RayTracer: mesh " + std::to_string(i) + " changes its triangles between keys");
+      moves = moves || !same_positions(at_key.positions, mesh.positions);
+    }
+    if (moves)
+      for (std::size_t key = 0; key < key_count; ++key) {
+        impl_->mesh_keys[i].positions.push_back(face_at_keys[key]->meshes[i].positions);
+        impl_->mesh_keys[i].normals.push_back(face_at_keys[key]->meshes[i].normals);
+      }
+    impl_->face_moves = impl_->face_moves || moves;
     RTCGeometry tri = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-        tri, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
-    for (std::size_t i = 0; i < mesh.positions.size(); ++i)
-      for (int a = 0; a < 3; ++a) vertices[3 * i + a] = static_cast<float>(mesh.positions[i][a]);
+    const std::size_t steps = moves ? key_count : 1;
+    if (moves) rtcSetGeometryTimeStepCount(tri, static_cast<unsigned>(steps));
+    for (std::size_t step = 0; step < steps; ++step) {
+      const auto& positions = face_at_keys[step]->meshes[i].positions;
+      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(tri, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
+                                                                   RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
+      for (std::size_t v = 0; v < positions.size(); ++v)
+        for (int a = 0; a < 3; ++a) vertices[3 * v + a] = static_cast<float>(positions[v][a]);
+    }
     auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
         tri, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-      for (int a = 0; a < 3; ++a) indices[3 * i + a] = static_cast<unsigned>(mesh.triangles[i][a]);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+      for (int a = 0; a < 3; ++a) indices[3 * t + a] = static_cast<unsigned>(mesh.triangles[t][a]);
     rtcCommitGeometry(tri);
     impl_->mesh_geometry_ids.push_back(rtcAttachGeometry(impl_->scene, tri));
     rtcReleaseGeometry(tri);
   }
   // The hairs as one geometry of round linear curves: control points (x, y, z, r), one index
   // per segment (its first point), and flags telling each segment its neighbours, so that
-  // Embree joins a hair's segments and caps only its ends.
+  // Embree joins a hair's segments and caps only its ends; one vertex buffer per key when any
+  // hair moves.
   d.has_meshes = d.has_meshes || !face.hairs.empty();
   std::size_t hair_points = 0, hair_segments = 0;
-  for (const auto& hair : face.hairs)
+  bool hairs_move = false;
+  for (std::size_t h = 0; h < face.hairs.size(); ++h) {
+    const auto& hair = face.hairs[h];
+    for (std::size_t key = 1; key < key_count; ++key) {
+      const auto& at_key = face_at_keys[key]->hairs[h];
+      if (at_key.points.size() != hair.points.size() || at_key.radii_mm.size() != hair.radii_mm.size())
+        throw std::invalid_argument("RayTracer: hair " + std::to_string(h) + " changes its points between keys");
+      hairs_move = hairs_move || !same_positions(at_key.points, hair.points) || at_key.radii_mm != hair.radii_mm;
+    }
     if (hair.points.size() >= 2) {
       hair_points += hair.points.size();
       hair_segments += hair.points.size() - 1;
     }
+  }
+  impl_->face_moves = impl_->face_moves || hairs_move;
   if (hair_segments > 0) {
     RTCGeometry curves = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-        curves, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), hair_points));
+    const std::size_t steps = hairs_move ? key_count : 1;
+    if (hairs_move) rtcSetGeometryTimeStepCount(curves, static_cast<unsigned>(steps));
+    for (std::size_t step = 0; step < steps; ++step) {
+      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+          curves, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT4, 4 * sizeof(float), hair_points));
+      std::size_t v = 0;
+      for (const auto& hair : face_at_keys[step]->hairs) {
+        if (hair.points.size() < 2) continue;
+        for (std::size_t i = 0; i < hair.points.size(); ++i) {
+          for (int a = 0; a < 3; ++a) vertices[4 * (v + i) + a] = static_cast<float>(hair.points[i][a]);
+          vertices[4 * (v + i) + 3] = static_cast<float>(hair.radii_mm[i]);
+        }
+        v += hair.points.size();
+      }
+    }
     auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
         curves, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), hair_segments));
     auto* flags = static_cast<unsigned char*>(rtcSetNewGeometryBuffer(
@@ -381,17 +527,13 @@ RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vect
     std::size_t v = 0, seg = 0;
     for (const auto& hair : face.hairs) {
       if (hair.points.size() < 2) continue;
-      for (std::size_t i = 0; i < hair.points.size(); ++i) {
-        for (int a = 0; a < 3; ++a) vertices[4 * (v + i) + a] = static_cast<float>(hair.points[i][a]);
-        vertices[4 * (v + i) + 3] = static_cast<float>(hair.radii_mm[i]);
-        if (i + 1 < hair.points.size()) {
-          indices[seg] = static_cast<unsigned>(v + i);
-          unsigned char f = 0;
-          if (i > 0) f |= RTC_CURVE_FLAG_NEIGHBOR_LEFT;
-          if (i + 2 < hair.points.size()) f |= RTC_CURVE_FLAG_NEIGHBOR_RIGHT;
-          flags[seg] = f;
-          ++seg;
-        }
+      for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
+        indices[seg] = static_cast<unsigned>(v + i);
+        unsigned char f = 0;
+        if (i > 0) f |= RTC_CURVE_FLAG_NEIGHBOR_LEFT;
+        if (i + 2 < hair.points.size()) f |= RTC_CURVE_FLAG_NEIGHBOR_RIGHT;
+        flags[seg] = f;
+        ++seg;
       }
       v += hair.points.size();
     }
@@ -413,9 +555,10 @@ namespace {
 
 /// A query's double-precision context and Embree's single-precision ray (tfar left to the
 /// caller: the two queries round it differently).
-QueryContext make_context(const Vec3& origin, const Vec3& dir, double t_min, double t_max) {
+QueryContext make_context(const Vec3& origin, const Vec3& dir, double t_min, double t_max, const Instant* at) {
   QueryContext ctx;
   rtcInitIntersectContext(&ctx.base);
+  if (at) ctx.poses = at->eyes.data();
   ctx.origin = origin;
   ctx.dir = dir;
   ctx.t_min = t_min;
@@ -423,7 +566,7 @@ QueryContext make_context(const Vec3& origin, const Vec3& dir, double t_min, dou
   return ctx;
 }
 
-void fill_ray(RTCRay& ray, const Vec3& origin, const Vec3& dir, double t_min, bool has_meshes) {
+void fill_ray(RTCRay& ray, const Vec3& origin, const Vec3& dir, double t_min, bool has_meshes, const Instant* at) {
   ray.org_x = static_cast<float>(origin.x());
   ray.org_y = static_cast<float>(origin.y());
   ray.org_z = static_cast<float>(origin.z());
@@ -434,15 +577,15 @@ void fill_ray(RTCRay& ray, const Vec3& origin, const Vec3& dir, double t_min, bo
   ray.tnear = has_meshes ? static_cast<float>(t_min) : 0.0f;
   ray.mask = 0xFFFFFFFFu;
   ray.flags = 0;
-  ray.time = 0.0f;
+  ray.time = at ? static_cast<float>(std::clamp(at->key_time, 0.0, 1.0)) : 0.0f;
 }
 
 }  // namespace
 
-bool RayTracer::occluded(const Vec3& origin, const Vec3& dir, double t_min, double t_max) const {
-  QueryContext ctx = make_context(origin, dir, t_min, t_max);
+bool RayTracer::occluded(const Vec3& origin, const Vec3& dir, double t_min, double t_max, const Instant* at) const {
+  QueryContext ctx = make_context(origin, dir, t_min, t_max, at);
   RTCRay ray;
-  fill_ray(ray, origin, dir, t_min, impl_->data.has_meshes);
+  fill_ray(ray, origin, dir, t_min, impl_->data.has_meshes, at);
   ray.tfar = std::nextafter(static_cast<float>(std::min(t_max, 3.0e38)), std::numeric_limits<float>::infinity());
   rtcOccluded1(impl_->scene, &ctx.base, &ray);
   // A user primitive recorded a hit, or Embree's triangles found one (tfar = -inf).
@@ -450,10 +593,10 @@ bool RayTracer::occluded(const Vec3& origin, const Vec3& dir, double t_min, doub
 }
 
 std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& dir, double t_min,
-                                               double t_max) const {
-  QueryContext ctx = make_context(origin, dir, t_min, t_max);
+                                               double t_max, const Instant* at) const {
+  QueryContext ctx = make_context(origin, dir, t_min, t_max, at);
   RTCRayHit rayhit;
-  fill_ray(rayhit.ray, origin, dir, t_min, impl_->data.has_meshes);
+  fill_ray(rayhit.ray, origin, dir, t_min, impl_->data.has_meshes, at);
   rayhit.ray.tfar = static_cast<float>(std::min(t_max, 3.0e38));
   rayhit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rayhit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
@@ -483,9 +626,27 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
     h.mesh_part = mesh.part(rayhit.hit.primID);
     h.t = rayhit.ray.tfar;
     h.point = origin + h.t * dir;
-    Vec3 n = (1.0 - u - v) * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] + v * mesh.normals[tri[2]];
-    const Vec3 geometric = (mesh.positions[tri[1]] - mesh.positions[tri[0]])
-                               .cross(mesh.positions[tri[2]] - mesh.positions[tri[0]]);
+    // The triangle's vertices and normals at the ray's time: as built, or (in motion)
+    // interpolated linearly between the two keys around it, as Embree interpolates them.
+    Vec3 corner[3], corner_normal[3];
+    const auto& keys = impl_->mesh_keys[mesh_index];
+    if (keys.positions.empty()) {
+      for (int a = 0; a < 3; ++a) {
+        corner[a] = mesh.positions[tri[a]];
+        corner_normal[a] = mesh.normals[tri[a]];
+      }
+    } else {
+      const double segments = static_cast<double>(keys.positions.size() - 1);
+      const double time = static_cast<double>(rayhit.ray.time) * segments;
+      const std::size_t k = std::min(static_cast<std::size_t>(time), keys.positions.size() - 2);
+      const double f = time - static_cast<double>(k);
+      for (int a = 0; a < 3; ++a) {
+        corner[a] = (1.0 - f) * keys.positions[k][tri[a]] + f * keys.positions[k + 1][tri[a]];
+        corner_normal[a] = (1.0 - f) * keys.normals[k][tri[a]] + f * keys.normals[k + 1][tri[a]];
+      }
+    }
+    Vec3 n = (1.0 - u - v) * corner_normal[0] + u * corner_normal[1] + v * corner_normal[2];
+    const Vec3 geometric = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
     // The interpolated normal, on the geometric normal's side (the mesh is outward-oriented).
     h.geometric_normal = geometric.normalized();
     if (n.dot(geometric) < 0.0) n = geometric;
@@ -499,11 +660,11 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
 bool RayTracer::has_face() const { return impl_->data.has_meshes; }
 
 std::optional<SurfaceHit> RayTracer::intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min,
-                                                             double t_max) const {
-  QueryContext ctx = make_context(origin, dir, t_min, t_max);
+                                                             double t_max, const Instant* at) const {
+  QueryContext ctx = make_context(origin, dir, t_min, t_max, at);
   RTCRayHit rayhit;
   // tnear 0 as in a scene without meshes: the callbacks apply t_min in double precision.
-  fill_ray(rayhit.ray, origin, dir, t_min, false);
+  fill_ray(rayhit.ray, origin, dir, t_min, false, at);
   rayhit.ray.tfar = static_cast<float>(std::min(t_max, 3.0e38));
   rayhit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rayhit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;

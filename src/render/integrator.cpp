@@ -75,6 +75,9 @@ struct Integrator::PathState {
   bool camera_chain = true;             // only specular events since the camera
   bool specular_since_diffuse = false;  // a specular event since the last diffuse vertex
   double last_bsdf_pdf = 0.0;           // solid-angle pdf of the last diffuse sample
+  const Instant* instant = nullptr;     // in motion: the sample's moment (eyes' poses, key time)
+  const model::Eye* const* eyes = nullptr;       // in motion: the eyes at it
+  const model::RigidDisplacement* head = nullptr;  // in motion: the head's displacement since t = 0
   Vec3 last_point = Vec3::Zero();       // the last diffuse vertex
   int bounces = 0;                      // diffuse vertices so far
   int splits = 0;
@@ -191,6 +194,12 @@ Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
 Integrator::Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
                        const std::vector<model::Led>& leds, const RayTracer& tracer,
                        const MaterialParameters& materials, const RenderSettings& settings)
+    : Integrator(camera, eyes, leds, tracer, materials, settings, nullptr) {}
+
+Integrator::Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
+                       const std::vector<model::Led>& leds, const RayTracer& tracer,
+                       const MaterialParameters& materials, const RenderSettings& settings,
+                       const ExposureMotion* motion)
     : camera_(camera),
       eyes_(eyes),
       leds_(leds),
@@ -209,6 +218,9 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     iris_textures_.emplace_back(m);
   }
   face_first_test_ = settings.skip_empty_pixels && settings.background_radiance == 0.0 && tracer.has_face();
+  motion_ = motion;
+  if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
+    throw std::invalid_argument("Integrator: an exposure motion needs its poses and non-negative times");
   for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
   for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
@@ -226,10 +238,10 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       // LEDs alone are searched first (a few primitives), and the face only for whether it
       // lies before their hit (an any-hit query): exactly the outcome of the full search.
       // (With a face only, and a black background; part of skip_empty_pixels.)
-      hit = tracer_.intersect_eyes_and_leds(origin, d);
-      if (!hit || tracer_.occluded(origin, d, 1e-7, hit->t)) return radiance;
+      hit = tracer_.intersect_eyes_and_leds(origin, d, 1e-7, 1e30, st.instant);
+      if (!hit || tracer_.occluded(origin, d, 1e-7, hit->t, st.instant)) return radiance;
     } else {
-      hit = tracer_.intersect(origin, d);
+      hit = tracer_.intersect(origin, d, 1e-7, 1e30, st.instant);
     }
     if (!hit) {
       // Inside the eye every ray meets a surface; outside, it sees the environment.
@@ -354,7 +366,15 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     offset_hit.point += 1e-4 * side;
     Vec3 shading = hit_in.normal;
     // Skin's pores and fine lines bend the shading normal (a bump map).
-    if (hit_in.surface == Surface::skin) shading = skin_detail_.perturb(shading, hit_in.point);
+    if (hit_in.surface == Surface::skin) {
+      if (st.head && !st.head->identity()) {
+        // The detail is fixed on the skin: looked up where the point was at t = 0.
+        const Vec3 start = st.head->to_start(hit_in.point);
+        shading = st.head->rotation * skin_detail_.perturb(st.head->rotation.transpose() * shading, start);
+      } else {
+        shading = skin_detail_.perturb(shading, hit_in.point);
+      }
+    }
     if (shading.dot(side) <= 0.0) shading = side;
     offset_hit.normal = shading;
     hit_ptr = &offset_hit;
@@ -396,7 +416,7 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     // Visible when nothing lies before the LED's sphere along the sampled direction (an
     // any-hit query, cheaper than the nearest hit).
     const auto t_led = core::first_sphere_hit(hit.point, s.direction, led.position_world(), led.parameters().radius_mm);
-    if (!t_led || tracer_.occluded(hit.point, s.direction, 1e-7, *t_led * (1.0 - 1e-9))) continue;
+    if (!t_led || tracer_.occluded(hit.point, s.direction, 1e-7, *t_led * (1.0 - 1e-9), st.instant)) continue;
     const double emitted = led_radiance(led, -s.direction);
     // MIS with BSDF sampling, which can find the LED only when a bounce follows.
     const double bsdf_pdf = cosine_hemisphere_pdf(cos_o);
@@ -430,7 +450,7 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
     st.roulette_scale = st.shading_weight;
   }
   if (!roulette_faint(beta, roulette_on() * faint_throughput * st.roulette_scale, rng)) return 0.0;
-  const model::Eye& eye = *eyes_[hit.eye_index];
+  const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
   const auto& g = eye.geometry();
   const Vec3& n = hit.normal;  // towards the cornea
   double albedo = materials_.pupil_albedo;
@@ -463,7 +483,7 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.
     CorneaSamplingPoint* shared = first_diffuse && use_cache ? &st.cache->cornea_sampling[j] : nullptr;
     return irradiance_through_cornea(eye, leds_[j], static_cast<int>(j), tracer_, hit.point, n, u,
-                                     materials_.tear_film_index, shared);
+                                     materials_.tear_film_index, shared, st.instant);
   };
   const std::size_t led_count = leds_.size();
   if (direct_weight > 0.0 && led_count > 0) {
@@ -517,6 +537,17 @@ double Integrator::radiance(const Vec3& origin, const Vec3& direction, core::Pcg
   return trace(origin, direction, 1.0, PathState{}, rng);
 }
 
+double Integrator::sample_time_ms(int y, int sample, double u) const {
+  if (!motion_) return 0.0;
+  // The shading samples stratified over the exposure, and the others too: each group's j-th
+  // sample in the j-th of its equal strata, at the pixel's offset u within them.
+  const int shading = shading_samples();
+  const bool shades = sample < shading;
+  const int j = shades ? sample : sample - shading;
+  const int n = shades ? shading : settings_.samples_per_pixel - shading;
+  return y * motion_->row_time_ms + motion_->exposure_ms * ((j + u) / n);
+}
+
 int Integrator::shading_samples() const {
   const int k = settings_.shading_samples_per_pixel;
   return (k <= 0 || k > settings_.samples_per_pixel) ? settings_.samples_per_pixel : k;
@@ -554,6 +585,18 @@ double Integrator::pixel(int x, int y) const {
   PixelCache cache;
   cache.cornea_sampling.resize(leds_.size());
   cache.led_irradiance.assign(leds_.size(), -1.0);
+  // In motion: each sample at its own time, the eyes posed there (a stream of its own, so
+  // that the paths draw the same numbers as without motion).
+  std::vector<model::Eye> eyes_now;
+  std::array<const model::Eye*, 2> eye_pointers{};
+  model::RigidDisplacement head_now;
+  Instant instant;
+  double time_offset = 0.0;
+  if (motion_) {
+    eyes_now.reserve(eyes_.size());
+    core::Pcg32 time_rng(stream_prefix, 0xffffffffu);
+    time_offset = time_rng.next_double();
+  }
   double sum = 0.0;
   for (int s = 0; s < samples; ++s) {
     const auto index = static_cast<std::uint32_t>(s);
@@ -565,6 +608,21 @@ double Integrator::pixel(int x, int y) const {
     const CameraRay ray = camera_ray_from_normalized(camera_, *m, u_lens, settings_.depth_of_field);
     core::Pcg32 rng(stream_prefix, index);
     PathState state;
+    if (motion_) {
+      const double t_ms = sample_time_ms(y, s, time_offset);
+      eyes_now.clear();
+      motion_->pose_at(t_ms, eyes_now, head_now);
+      if (eyes_now.size() != eyes_.size()) throw std::logic_error("Integrator: the motion's poses lack an eye");
+      instant.key_time = motion_->span_ms > 0.0 ? t_ms / motion_->span_ms : 0.0;
+      instant.eye_count = static_cast<int>(eyes_now.size());
+      for (std::size_t k = 0; k < eyes_now.size(); ++k) {
+        instant.eyes[k] = EyePose::of(eyes_now[k]);
+        eye_pointers[k] = &eyes_now[k];
+      }
+      state.instant = &instant;
+      state.eyes = eye_pointers.data();
+      state.head = &head_now;
+    }
     state.cache = &cache;
     state.shade_diffuse = s < shading;
     state.shading_weight = static_cast<double>(settings_.samples_per_pixel) / shading;

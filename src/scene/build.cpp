@@ -151,28 +151,36 @@ model::Face build_face_of(const SceneDescription& d, const model::Eye& eye, cons
   return face;
 }
 
-Scene build_scene(const SceneDescription& d) {
-  model::Eye eye = build_eye(d.eye);
-  model::CameraParameters camera = d.camera;
-  if (d.focus_distance_auto) {
-    // Focus on the corneal apex: its depth along the camera's optical axis.
-    const core::Vec3 forward = camera.rotation_world_from_camera.col(2);
-    camera.focus_distance_mm = std::max(1e-3, forward.dot(eye.apex_world() - camera.position_mm));
-  }
-  std::vector<model::Led> leds;
-  leds.reserve(d.leds.size());
-  for (const auto& l : d.leds) leds.emplace_back(l);
-  // White level: as given, or the radiance of a white Lambertian surface at the corneal
-  // apex that every LED lights head-on (sum of I / (pi d^2)), in the scene's environment.
+double resolved_focus_distance_mm(const SceneDescription& d, const model::Eye& eye) {
+  if (!d.focus_distance_auto) return d.camera.focus_distance_mm;
+  // Focus on the corneal apex: its depth along the camera's optical axis.
+  const core::Vec3 forward = d.camera.rotation_world_from_camera.col(2);
+  return std::max(1e-3, forward.dot(eye.apex_world() - d.camera.position_mm));
+}
+
+double resolved_white_radiance(const SceneDescription& d, const model::Eye& eye, const std::vector<model::Led>& leds) {
+  if (d.white_radiance) return *d.white_radiance;
+  // The radiance of a white Lambertian surface at the corneal apex that every LED lights
+  // head-on (sum of I / (pi d^2)), in the scene's environment.
   double white = d.render.background_radiance;
   for (const auto& led : leds) {
     const core::Vec3 to_apex = eye.apex_world() - led.position_world();
     white += led.parameters().radiant_intensity_mw_sr * led.relative_intensity(to_apex) /
              (core::pi * to_apex.squaredNorm());
   }
-  if (!(white > 0.0)) white = 1.0;
+  return white > 0.0 ? white : 1.0;
+}
+
+Scene build_scene(const SceneDescription& d) {
+  model::Eye eye = build_eye(d.eye);
+  model::CameraParameters camera = d.camera;
+  camera.focus_distance_mm = resolved_focus_distance_mm(d, eye);
+  std::vector<model::Led> leds;
+  leds.reserve(d.leds.size());
+  for (const auto& l : d.leds) leds.emplace_back(l);
+  const double white = resolved_white_radiance(d, eye, leds);
   Scene scene{model::Camera(camera), std::move(eye), std::move(leds), d.truth, d.render, d.materials,
-              d.white_radiance.value_or(white), d.eyelids, d.eyelashes, d.face, d.head_shape, {}, 0, {}};
+              white, d.eyelids, d.eyelashes, d.face, d.head_shape, {}, 0, {}};
   if (d.second_eye) scene.second_eye = build_eye(*d.second_eye);
   // The face's meshes: the first eye's lids (indices 0 and 1), the second eye's lids (2, 3),
   // then the skins and caruncles, or the user's head.

@@ -67,6 +67,10 @@ Contour refracted_circle(const model::Camera& camera, const model::Eye& eye, dou
 
 }  // namespace
 
+Contour refracted_pupil_contour(const model::Camera& camera, const model::Eye& eye, int count) {
+  return refracted_circle(camera, eye, eye.geometry().pupil_radius_mm, count);
+}
+
 ContourPoint image_through_cornea(const model::Camera& camera, const model::Eye& eye,
                                   const Vec3& p_eye) {
   const auto& g = eye.geometry();

@@ -31,7 +31,8 @@ double led_radiance(const model::Led& led, const Vec3& direction);
 /// `sampling_point` (optional, in/out) is the corneal point p0 from which the LED is sampled by
 /// its solid angle: when unknown it is solved (the refraction point of the LED's centre for
 /// x) and stored, so that shading points close to x (the samples of one pixel) can reuse it;
-/// any p0 gives an unbiased estimate, a near one a low variance.
+/// any p0 gives an unbiased estimate, a near one a low variance. `at`: the moment, in a scene in
+/// motion (the tracer's occlusion query is traced at it; `eye` must be the eye at it).
 struct CorneaSamplingPoint {
   bool known = false;
   bool connects = false;  ///< the LED's centre connects to x through the cornea at `point`
@@ -40,6 +41,6 @@ struct CorneaSamplingPoint {
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
                                  const core::Vec2& u, double surface_index,
-                                 CorneaSamplingPoint* sampling_point = nullptr);
+                                 CorneaSamplingPoint* sampling_point = nullptr, const Instant* at = nullptr);
 
 }  // namespace eyeray::render

@@ -16,6 +16,7 @@
 #include "eyeray/model/camera.hpp"
 #include "eyeray/model/eye.hpp"
 #include "eyeray/model/led.hpp"
+#include "eyeray/model/motion.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/materials.hpp"
 #include "eyeray/render/skin_detail.hpp"
@@ -104,6 +105,20 @@ struct BoundingSphere {
 bool pixel_bundle_misses(const model::Camera& camera, const PixelLensInverse& inverse, bool depth_of_field,
                          const std::vector<BoundingSphere>& balls);
 
+/// A scene in motion during the exposure, as the integrator samples it (docs/motion.md):
+/// each camera sample is traced at its own time, stratified over its row's exposure
+/// [y row_time, y row_time + exposure] (the shading samples and the others each stratified
+/// over it, at a random offset per pixel), with the eyes posed at that time and the face
+/// between its key poses (the tracer's keys cover [0, span]).
+struct ExposureMotion {
+  double exposure_ms = 0.0;
+  double row_time_ms = 0.0;  ///< rolling shutter: row y starts y row_time_ms after row 0 (0: global)
+  double span_ms = 0.0;      ///< the time the tracer's first and last keys stand for: 0 and span_ms
+  /// The eyes at time t (ms from the start of row 0's exposure; in the tracer's order), and
+  /// the head's displacement since t = 0 (which carries the skin's fine detail along).
+  std::function<void(double t_ms, std::vector<model::Eye>& eyes, model::RigidDisplacement& head)> pose_at;
+};
+
 /// Everything the integrator reads; the references must outlive it.
 class Integrator {
  public:
@@ -113,9 +128,18 @@ class Integrator {
   Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
              const std::vector<model::Led>& leds, const RayTracer& tracer, const MaterialParameters& materials,
              const RenderSettings& settings);
+  /// A scene in motion: `eyes` as at t = 0 (for the iris textures and the skin's frame), the
+  /// tracer built from the motion's keys; `motion` must outlive the integrator.
+  Integrator(const model::Camera& camera, const std::vector<const model::Eye*>& eyes,
+             const std::vector<model::Led>& leds, const RayTracer& tracer, const MaterialParameters& materials,
+             const RenderSettings& settings, const ExposureMotion* motion);
 
-  /// One sample's estimate of the radiance (mW / (sr mm^2)) arriving along a camera ray.
+  /// One sample's estimate of the radiance (mW / (sr mm^2)) arriving along a camera ray (of a
+  /// scene in motion: at t = 0).
   double radiance(const core::Vec3& origin, const core::Vec3& direction, core::Pcg32& rng) const;
+  /// The time (ms) of camera sample `sample` of a pixel in row y, given the pixel's offset
+  /// u in [0, 1) (motion only; see ExposureMotion).
+  double sample_time_ms(int y, int sample, double u) const;
   /// The box-filtered pixel value: the mean over settings.samples_per_pixel samples.
   double pixel(int x, int y) const;
   /// The whole image (rows top to bottom), in parallel over tiles. `progress` (may be empty)
@@ -155,6 +179,7 @@ class Integrator {
   CoatedDiffuse hair_;
   SkinDetail skin_detail_;
   bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)
+  const ExposureMotion* motion_ = nullptr;
 };
 
 /// Per-pixel first-hit geometry along the pinhole ray through the pixel centre: depth (the

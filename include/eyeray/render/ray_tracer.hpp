@@ -4,6 +4,7 @@
 // are Embree's own triangles and round linear curves.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -42,6 +43,20 @@ struct SurfaceHit {
   Vec3 geometric_normal = Vec3::Zero();
 };
 
+/// Where an eye's surfaces are at one moment (world, mm): what the ray queries need of it.
+struct EyePose {
+  Vec3 cornea_centre, eyeball_centre, pupil_centre, optical_axis;
+  static EyePose of(const model::Eye& eye);
+};
+
+/// One moment of a scene in motion, for the queries traced at it: the eyes' poses (in the
+/// tracer's order) and where it lies between the face's first key pose (0) and its last (1).
+struct Instant {
+  double key_time = 0.0;
+  int eye_count = 0;
+  std::array<EyePose, 2> eyes;
+};
+
 /// The eye, the LEDs and the face as an Embree scene. Thread-safe for queries after
 /// construction.
 class RayTracer {
@@ -54,21 +69,32 @@ class RayTracer {
   /// Several eyes (a head with two); hits on an eye's surfaces carry its index.
   RayTracer(const std::vector<const model::Eye*>& eyes, const std::vector<model::Led>& leds,
             const model::Face& face = {});
+  /// A scene in motion (docs/motion.md): the eyes and the face at key times spread evenly
+  /// over the motion's span, the first key at key_time 0 and the last at 1 (at least one).
+  /// Between the keys Embree interpolates the face's vertices linearly (its motion blur; a
+  /// mesh or hair that is the same at every key is static, and all keys must share each
+  /// mesh's triangles and each hair's points); the eyes' analytic surfaces are posed exactly,
+  /// per query, by the Instant it carries (none: the first key's). Every key has the same
+  /// number of eyes and the same meshes and hairs.
+  RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_keys, const std::vector<model::Led>& leds,
+            const std::vector<const model::Face*>& face_at_keys);
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;
 
   /// The first surface along origin + t dir (dir unit) with t in (t_min, t_max).
+  /// `at`: the moment the ray is traced at, in a scene in motion (nullptr: the first key's).
   std::optional<SurfaceHit> intersect(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
-                                      double t_max = 1e30) const;
+                                      double t_max = 1e30, const Instant* at = nullptr) const;
   /// The nearest hit on the eyes and the LEDs alone (the face left out): the same hit as
   /// intersect() gives where nothing of the face lies before it (the eyes' and LEDs' own
   /// scene, with the same double-precision primitives).
+  std::optional<SurfaceHit> intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
+                                                    double t_max = 1e30, const Instant* at = nullptr) const;
   /// Whether the scene holds any of the face (meshes or hairs).
   bool has_face() const;
-  std::optional<SurfaceHit> intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
-                                                    double t_max = 1e30) const;
-  /// Balls (centre, radius; world, mm) that together contain every surface of the scene.
+  /// Balls (centre, radius; world, mm) that together contain every surface of the scene (at
+  /// every moment, in motion).
   struct Ball {
     Vec3 centre;
     double radius;
@@ -79,7 +105,10 @@ class RayTracer {
   const std::vector<Ball>& specular_bounding_balls() const;
 
   /// Whether any surface lies along origin + t dir with t in (t_min, t_max).
-  bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30) const;
+  bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30,
+                const Instant* at = nullptr) const;
+  /// Whether any of the face moves between its key poses.
+  bool face_moves() const;
 
  private:
   struct Impl;

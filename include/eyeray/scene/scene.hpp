@@ -13,6 +13,7 @@
 #include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/head_shape.hpp"
 #include "eyeray/model/led.hpp"
+#include "eyeray/model/motion.hpp"
 #include "eyeray/model/periocular.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/materials.hpp"
@@ -40,6 +41,20 @@ struct HeadPose {
   core::Mat3 rotation_world_from_head = core::Mat3::Identity();
   core::Vec3 eye_offset_mm = core::Vec3::Zero();   ///< the eye's rotation centre, head frame
   bool both_eyes = false;                          ///< head.eyes = "both": the mirrored second eye too
+};
+
+/// Motion during the exposure (scene section `motion`, docs/motion.md). Times in ms from the
+/// start of the exposure of the image's first row; the scene as described is its pose at t = 0.
+struct MotionDescription {
+  double exposure_ms = 0.0;   ///< motion.exposure_ms, or the sensor's exposure_ms
+  double row_time_us = 0.0;   ///< rolling_shutter.row_time_us: row y starts y of them after row 0 (0: global shutter)
+  /// Key poses of the face over the frame's span (linear between); 0: automatic, enough that
+  /// the eye and the head turn at most 0.5 deg (and the head travels 0.5 mm) between keys.
+  int face_keys = 0;
+  model::EyeMotionParameters eye;
+  model::HeadMotionParameters head;
+
+  bool moves() const { return eye.moves() || head.moves(); }
 };
 
 struct SceneDescription {
@@ -70,6 +85,8 @@ struct SceneDescription {
   /// With head.eyes = "both": the other eye, mirrored across the head's midline (the same
   /// geometry, kappa mirrored, the same gaze).
   std::optional<model::EyeParameters> second_eye;
+  /// Motion during the exposure; absent: a still scene.
+  std::optional<MotionDescription> motion;
 };
 
 /// Parses and validates a scene document. Throws core::ValidationError listing every
@@ -116,6 +133,89 @@ struct Scene {
 /// Builds the model objects (solving the gaze target). A target the eye cannot fixate is a
 /// core::ValidationError naming eye.gaze.target_mm.
 Scene build_scene(const SceneDescription& description);
+
+/// The camera's focus distance as built: as given, or (focus_distance_auto) the depth of the
+/// eye's corneal apex along the camera's axis.
+double resolved_focus_distance_mm(const SceneDescription& description, const model::Eye& eye);
+/// The white level as built: as given, or that of a white Lambertian surface at the corneal
+/// apex that every LED lights head-on, in the scene's environment.
+double resolved_white_radiance(const SceneDescription& description, const model::Eye& eye,
+                               const std::vector<model::Led>& leds);
+
+/// A scene's motion resolved against its eyes (docs/motion.md): the eyes and the head at any
+/// time t (ms from the start of row 0's exposure), and the still scene at any time. The eyes
+/// turn from their gaze at t = 0 by the motion's change of the Fick angles (a target's angles
+/// solved once, at t = 0), with the head's displacement about its origin (the eye's centre
+/// without a head section). The description must outlive it.
+class SceneMotion {
+ public:
+  /// Throws core::ValidationError when the scene has no motion or its eye cannot fixate.
+  explicit SceneMotion(const SceneDescription& description);
+
+  const MotionDescription& motion() const { return motion_; }
+  double exposure_ms() const { return motion_.exposure_ms; }
+  double row_time_ms() const { return motion_.row_time_us * 1e-3; }
+  /// From the start of row 0's exposure to the end of the last row's.
+  double span_ms() const;
+  /// The middle of row y's exposure, and of the frame's span (the time of the truth).
+  double row_mid_ms(int y) const { return y * row_time_ms() + 0.5 * exposure_ms(); }
+  double frame_mid_ms() const { return 0.5 * span_ms(); }
+
+  model::RigidDisplacement head_at(double t_ms) const;
+  /// The eyes' parameters at t (the first, and the second with two).
+  std::vector<model::EyeParameters> eye_parameters_at(double t_ms) const;
+  /// The eyes at t, appended to `eyes`.
+  void eyes_at(double t_ms, std::vector<model::Eye>& eyes) const;
+  /// The still scene at t: the eyes and the head posed there, the camera's focus and the white
+  /// level as at t = 0, and no motion.
+  SceneDescription description_at(double t_ms) const;
+  /// The number of the face's key poses: face_keys, or the automatic choice (2 to 64).
+  int face_key_count() const;
+  /// The times of the face's key poses, evenly from 0 to span_ms (one at 0 when the span is 0).
+  std::vector<double> key_times_ms() const;
+
+ private:
+  const SceneDescription& description_;
+  MotionDescription motion_;
+  int height_px_ = 0;
+  struct EyeStart {
+    model::EyeParameters parameters;
+    model::Eye eye;  ///< as built at t = 0
+    double horizontal_deg = 0.0, vertical_deg = 0.0, torsion_deg = 0.0;
+  };
+  std::vector<EyeStart> eyes_;
+  core::Vec3 pivot_mm_ = core::Vec3::Zero();
+  double focus_distance_mm_ = 0.0, white_radiance_ = 1.0;
+};
+
+/// The pupil at one moment of the exposure: its refracted contour's ellipse (the whole pupil,
+/// without the face), of each eye.
+struct PupilAtTime {
+  double t_ms = 0.0;
+  int y_px = -1;  ///< for a row of a rolling shutter: which (else -1)
+  std::vector<std::optional<truth::EllipseFit>> ellipse;  ///< per eye
+};
+
+/// The ground truth of the motion itself (truth.json's "motion"; docs/motion.md).
+struct MotionTruth {
+  double exposure_ms = 0.0, row_time_ms = 0.0, span_ms = 0.0;
+  double truth_time_ms = 0.0;  ///< the time of the rest of the truth: the frame's mid-point
+  PupilAtTime start, end;      ///< the exposure's first and last moment (of row 0 and of the last row)
+  /// Global shutter: the pupil ellipse's centre averaged over the exposure (what the blurred
+  /// pupil's centroid shows), per eye (nullopt where the pupil is not seen at some time).
+  std::vector<std::optional<core::Vec2>> mean_centre_px;
+  /// Rolling shutter: each row at the middle of its exposure (empty with a global shutter).
+  std::vector<PupilAtTime> rows;
+  /// Each eye's Fick angles (horizontal, vertical; deg) and angular speed (deg/s) at the
+  /// truth's time.
+  std::vector<core::Vec2> fick_deg;
+  std::vector<double> angular_speed_deg_s;
+};
+
+/// The pupil's ellipses over the exposure (contours of `contour_points` points), and the
+/// time average of their centre by the composite midpoint rule over `average_steps` steps.
+MotionTruth motion_truth(const SceneMotion& motion, const model::Camera& camera, int contour_points,
+                         int average_steps = 256);
 
 /// The scene's ground truth: the eye, its glints and the face's occlusion, and with eyelids
 /// their margins and canthi. `eye_index` 1: the second eye's (with the first eye as one more

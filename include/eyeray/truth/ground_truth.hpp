@@ -150,6 +150,11 @@ ContourPoint image_through_cornea(const model::Camera& camera, const model::Eye&
 ContourPoint image_on_surface(const model::Camera& camera, const model::Eye& eye,
                               const Vec3& p_eye);
 
+/// The pupil's contour refracted by the cornea, with the eye's own checks only (no face, no
+/// other eye), and its ellipse: the whole pupil as it moves (the motion truth's start, end
+/// and row ellipses).
+Contour refracted_pupil_contour(const model::Camera& camera, const model::Eye& eye, int count);
+
 Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const model::Led& led,
                     int led_index);
 
