@@ -3,6 +3,7 @@
 // and labels + coverage at 4 x 4 and 8 x 8 stratified samples per pixel. Report: bench/README in docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 
+#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/scene/scene.hpp"
@@ -92,6 +93,39 @@ void BM_RenderNearEyeFaceExample640x480(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 640 * 480 * state.range(0));
 }
 BENCHMARK(BM_RenderNearEyeFaceExample640x480)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// The saccade example in motion (examples/saccade-blur.json: the near-eye face 8 ms into a
+// 10-degree saccade, its keys built once outside the timing), and the same scene still: the
+// cost of a time per sample, the eyes posed per sample and the face's motion blur. Arg 1: a
+// rolling shutter (30 us a row) over the same exposure.
+void BM_RenderSaccadeExample640x480(benchmark::State& state) {
+  auto d = eyeray::scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/saccade-blur.json");
+  if (state.range(0) == 1) d.motion->row_time_us = 30.0;
+  if (state.range(0) == 2) d.motion.reset();
+  const auto s = eyeray::scene::build_scene(d);
+  const eyeray::pipeline::SceneRenderer renderer(d, s);
+  for (auto _ : state) {
+    auto img = renderer.render();
+    benchmark::DoNotOptimize(img);
+  }
+  state.SetItemsProcessed(state.iterations() * 640 * 480 * s.render.samples_per_pixel);
+}
+BENCHMARK(BM_RenderSaccadeExample640x480)->ArgName("rolling1_still2")->Arg(0)->Arg(1)->Arg(2)
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// The ground truth of the saccade example: the still scene at mid-exposure and the motion's
+// own (start and end ellipses, the mean centre over 256 steps); with a rolling shutter (arg 1)
+// the ellipse of each of the 480 rows instead of the mean.
+void BM_MotionTruthSaccadeExample(benchmark::State& state) {
+  auto d = eyeray::scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/saccade-blur.json");
+  if (state.range(0) == 1) d.motion->row_time_us = 30.0;
+  const auto s = eyeray::scene::build_scene(d);
+  for (auto _ : state) {
+    auto document = eyeray::pipeline::truth_document(d, s);
+    benchmark::DoNotOptimize(document);
+  }
+}
+BENCHMARK(BM_MotionTruthSaccadeExample)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The whole ground truth of the face example (contours, glints, occlusion by lids, lashes and
 // skin, the visible pupil area, the lid margins and canthi).

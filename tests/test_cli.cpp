@@ -532,6 +532,48 @@ TEST(CliRender, SensorFramesAreWrittenAndCanBeRedrawn) {
   EXPECT_FALSE(fs::exists(dir / "x.png"));
 }
 
+// A scene in motion: truth.json is the still scene's at the frame's mid-point, with the
+// motion's own truth; `eyeray truth` writes the same file; the label image is the one of the
+// still scene at that moment (rendered on its own from the mid-point's gaze by --set), and
+// render.json records the timing.
+TEST(CliRender, MotionScenesWriteTheTruthAtTheMidPoint) {
+  TempDir dir;
+  std::string scene_text = kSmallScene;
+  scene_text.insert(scene_text.rfind('}'),
+                    R"(, "motion": {"exposure_ms": 6, "eye": {"saccade": {"amplitude_deg": 8, "direction_deg": 20, "onset_ms": -15}}})");
+  write_text(dir / "scene.json", scene_text);
+  const std::string scene = quote((dir / "scene.json").string());
+  const auto out = dir / "out";
+  const CliResult r = run("render " + scene + " -o " + quote(out.string()) + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  const auto truth = nlohmann::json::parse(read_text(out / "truth.json"));
+  ASSERT_TRUE(truth.contains("motion"));
+  const auto& m = truth["motion"];
+  EXPECT_EQ(m["shutter"], "global");
+  EXPECT_EQ(m["truth_time_ms"], 3.0);
+  EXPECT_EQ(m["saccade"]["duration_ms"], 2.2 * 8 + 21);
+  EXPECT_FALSE(m["eyes"][0]["pupil_ellipse_start"].is_null());
+  EXPECT_FALSE(m["eyes"][0]["mean_pupil_centre_px"].is_null());
+  EXPECT_EQ(m["eyes"][0]["fick_deg"][0], truth["eye"]["horizontal_deg"]);
+  const auto meta = nlohmann::json::parse(read_text(out / "render.json"));
+  EXPECT_EQ(meta["motion"]["still_images_at_ms"], 3.0);
+  // `eyeray truth`: the same file.
+  ASSERT_EQ(run("truth " + scene + " -o " + quote((dir / "truth.json").string())).exit_code, 0);
+  EXPECT_EQ(read_text(dir / "truth.json"), read_text(out / "truth.json"));
+  // The still scene at the mid-point, on its own: the same labels and pupil ellipse.
+  std::string still_text = kSmallScene;
+  const std::string gaze = R"("gaze": {"horizontal_deg": 10})";
+  still_text.replace(still_text.find(gaze), gaze.size(),
+                     R"("gaze": {"horizontal_deg": )" + truth["eye"]["horizontal_deg"].dump() +
+                         R"(, "vertical_deg": )" + truth["eye"]["vertical_deg"].dump() + "}");
+  write_text(dir / "still.json", still_text);
+  ASSERT_EQ(run("render " + quote((dir / "still.json").string()) + " -o " + quote((dir / "still").string()) +
+                " --threads 2").exit_code, 0);
+  EXPECT_EQ(read_text(dir / "still" / "labels.png"), read_text(out / "labels.png"));
+  const auto still_truth = nlohmann::json::parse(read_text(dir / "still" / "truth.json"));
+  EXPECT_EQ(still_truth["pupil"]["ellipse"]["centre_px"], truth["pupil"]["ellipse"]["centre_px"]);
+}
+
 TEST(CliRender, SameSeedSameImageAnyThreads) {
   TempDir dir;
   write_text(dir / "scene.json", kSmallScene);
