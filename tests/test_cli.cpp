@@ -574,6 +574,34 @@ TEST(CliRender, MotionScenesWriteTheTruthAtTheMidPoint) {
   EXPECT_EQ(still_truth["pupil"]["ellipse"]["centre_px"], truth["pupil"]["ellipse"]["centre_px"]);
 }
 
+// A motion whose key is not valid is refused by validate and truth as by render, naming the
+// time; a radiance rendered in motion cannot be exposed for another exposure than its own.
+TEST(CliRender, MotionIsValidatedEverywhereAndExposedOnlyForItsOwnExposure) {
+  TempDir dir;
+  write_text(dir / "keyfail.json", R"({"camera": {"position_mm": [0, 0, 40], "resolution_px": [32, 24], "fx_px": 40},
+      "motion": {"exposure_ms": 10, "head": {"velocity_mm_s": [0, 0, 3000]}}})");
+  for (const std::string command : {"validate", "truth", "render"}) {
+    const CliResult r = run(command + " " + quote((dir / "keyfail.json").string()) +
+                            (command == "render" ? " -o " + quote((dir / "out").string()) : std::string()));
+    EXPECT_EQ(r.exit_code, 2) << command << ": " << describe(r);
+    EXPECT_NE(r.err.find("motion: at t = "), std::string::npos) << command << ": " << describe(r);
+  }
+  EXPECT_FALSE(fs::exists(dir / "out" / "render.json"));
+  std::string scene_text = kSmallScene;
+  scene_text.insert(scene_text.rfind('}'), R"(, "sensor": {"exposure_ms": 4}, "motion": {"eye": {"horizontal_deg_s": 100}})");
+  write_text(dir / "scene.json", scene_text);
+  const std::string scene = quote((dir / "scene.json").string());
+  ASSERT_EQ(run("render " + scene + " -o " + quote((dir / "m").string())).exit_code, 0);
+  const std::string radiance = quote((dir / "m" / "radiance.exr").string());
+  ASSERT_EQ(run("expose " + scene + " --radiance " + radiance + " -o " + quote((dir / "same.png").string())).exit_code, 0);
+  EXPECT_EQ(read_text(dir / "same.png"), read_text(dir / "m" / "sensor.png"));
+  const CliResult other = run("expose " + scene + " --radiance " + radiance + " -o " + quote((dir / "x.png").string()) +
+                              " --set sensor.exposure_ms=40");
+  EXPECT_EQ(other.exit_code, 2) << describe(other);
+  EXPECT_NE(other.err.find("sensor.exposure_ms = 40"), std::string::npos) << describe(other);
+  EXPECT_FALSE(fs::exists(dir / "x.png"));
+}
+
 TEST(CliRender, SameSeedSameImageAnyThreads) {
   TempDir dir;
   write_text(dir / "scene.json", kSmallScene);

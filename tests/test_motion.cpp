@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <iostream>
@@ -470,7 +471,9 @@ TEST(MotionScene, TruthIsAtTheFramesMidPoint) {
   EXPECT_DOUBLE_EQ(motion.span_ms(), span);
   EXPECT_DOUBLE_EQ(motion.frame_mid_ms(), 0.5 * span);
   const auto start = model::Eye::build(d.eye);
-  const double s = 15.0 * model::minimum_jerk((0.5 * span + 10.0) / model::main_sequence_duration_ms(15.0));
+  // The minimum-jerk position and rate, written out, over 2.2 * 15 + 21 = 54 ms.
+  const double tau = (0.5 * span + 10.0) / 54.0;
+  const double s = 15.0 * tau * tau * tau * (10 - 15 * tau + 6 * tau * tau);
   const auto document = pipeline::truth_document(d, scene::build_scene(d));
   EXPECT_NEAR(document["eye"]["horizontal_deg"].get<double>(), start.horizontal_deg() + s * 0.5, 1e-9);
   EXPECT_NEAR(document["eye"]["vertical_deg"].get<double>(), start.vertical_deg() + s * std::sqrt(3.0) / 2.0, 1e-9);
@@ -480,8 +483,149 @@ TEST(MotionScene, TruthIsAtTheFramesMidPoint) {
   EXPECT_EQ(m["eyes"][0]["rows"].size(), 72u);
   EXPECT_DOUBLE_EQ(m["eyes"][0]["rows"][10]["time_ms"].get<double>(), 10 * 0.1 + 3.0);
   // The angular speed at the mid-point against the saccade's own rate there.
-  const double rate = 15.0 * model::minimum_jerk_rate((0.5 * span + 10.0) / 54.0) / 54.0 * 1e3;
+  const double rate = 15.0 * 30.0 * tau * tau * (1 - tau) * (1 - tau) / 54.0 * 1e3;
   EXPECT_NEAR(m["eyes"][0]["angular_speed_deg_s"].get<double>(), rate, 0.02 * rate);
+}
+
+// The kinematics as rendered, against formulas written out here: a two-eye head (a head
+// section, eyes on a target at t = 0) turning and moving while the eyes make a saccade. At
+// any t each eye's optical axis is R_head(t) R_head(0) Ry(h) Rx(-v) Rz(0) e_z with
+// h = h0 + A cos(phi) s(tau), v = v0 + A sin(phi) s(tau), s the minimum-jerk polynomial, and
+// its centre R_head(t) (c0 - head origin) + head origin + velocity t; R_head(t) =
+// exp(t [omega]) by Rodrigues' formula.
+TEST(MotionScene, EyesFollowTheKinematicsWrittenOut) {
+  const auto d = describe(R"({"camera": {"position_mm": [0, -80, 600], "look_at_mm": [0, -15, 10], "resolution_px": [64, 48],
+      "focal_length_mm": 12, "pixel_pitch_um": 50},
+    "eye": {"gaze": {"target_mm": [60, 40, 600]}},
+    "head": {"position_mm": [5, -3, 2], "rotation_deg": [0, 8, 0], "eyes": "both"},
+    "motion": {"exposure_ms": 20, "eye": {"saccade": {"amplitude_deg": 12, "direction_deg": 35, "onset_ms": 2}},
+               "head": {"velocity_mm_s": [40, -10, 25], "angular_velocity_deg_s": [20, -60, 10]}}})");
+  const scene::SceneMotion motion(d);
+  std::vector<model::Eye> start;
+  start.push_back(model::Eye::build(d.eye));
+  start.push_back(model::Eye::build(*d.second_eye));
+  const Vec3 omega = Vec3(20, -60, 10) * (M_PI / 180.0);
+  auto rodrigues = [&](double t_s) {
+    const double angle = omega.norm() * t_s;
+    const Vec3 k = omega.normalized();
+    Eigen::Matrix3d K;
+    K << 0, -k.z(), k.y(), k.z(), 0, -k.x(), -k.y(), k.x(), 0;
+    return Eigen::Matrix3d(Eigen::Matrix3d::Identity() + std::sin(angle) * K + (1 - std::cos(angle)) * K * K);
+  };
+  const double duration = 2.2 * 12 + 21;
+  for (const double t : {0.0, 1.0, 7.5, 13.0, 20.0}) {
+    const double tau = std::clamp((t - 2.0) / duration, 0.0, 1.0);
+    const double s = tau * tau * tau * (10 - 15 * tau + 6 * tau * tau);
+    std::vector<model::Eye> now;
+    motion.eyes_at(t, now);
+    ASSERT_EQ(now.size(), 2u);
+    const Eigen::Matrix3d r_head = rodrigues(t * 1e-3);
+    for (int k = 0; k < 2; ++k) {
+      const double h = eyeray::core::deg_to_rad(start[k].horizontal_deg() + 12 * std::cos(35 * M_PI / 180) * s);
+      const double v = eyeray::core::deg_to_rad(start[k].vertical_deg() + 12 * std::sin(35 * M_PI / 180) * s);
+      const Eigen::Matrix3d fick = Eigen::AngleAxisd(h, Vec3::UnitY()).toRotationMatrix() *
+                                   Eigen::AngleAxisd(-v, Vec3::UnitX()).toRotationMatrix();
+      const Vec3 axis = r_head * start[k].rotation_world_from_head() * fick * Vec3::UnitZ();
+      const Vec3 pivot(5, -3, 2);
+      const Vec3 centre = r_head * (start[k].eyeball_centre_world() - pivot) + pivot + Vec3(40, -10, 25) * t * 1e-3;
+      EXPECT_LT((now[k].optical_axis_world() - axis).norm(), 1e-12) << "eye " << k << " t " << t;
+      EXPECT_LT((now[k].eyeball_centre_world() - centre).norm(), 1e-12) << "eye " << k << " t " << t;
+    }
+  }
+  // In motion a target is not followed: at t = 0 the eyes (as Fick angles) look where the
+  // target-built eyes look, and with the head turning alone they turn with it.
+  std::vector<model::Eye> at_start;
+  motion.eyes_at(0.0, at_start);
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT((at_start[k].visual_axis_world() - start[k].visual_axis_world()).norm(), 1e-12);
+}
+
+TEST(MotionTracer, AnEyeThatMovesOnlyBetweenKeysIsStillBounded) {
+  // Found in review: a smooth rotation that cancels a saccade at both keys (0 at t = 0 and at
+  // t = 10 ms) moved the eye only between them, where its still bounds cut it off. The eye's
+  // bounds come from its sweep now: two keys render as many do, bit for bit, and at t = 6 ms
+  // every ray from inside the anterior chamber meets what the still scene there shows.
+  const std::string json = R"({"camera": {"position_mm": [0, 0, 60], "resolution_px": [80, 64], "fx_px": 400},
+      "leds": [{"position_mm": [10, 5, 55], "radius_mm": 1}],
+      "render": {"samples_per_pixel": 8},
+      "motion": {"exposure_ms": 10, "face_keys": KEYS, "eye": {"horizontal_deg_s": -1000,
+                 "saccade": {"amplitude_deg": 10, "onset_ms": 2, "duration_ms": 5}}}})";
+  auto with_keys = [&](int keys) {
+    std::string j = json;
+    j.replace(j.find("KEYS"), 4, std::to_string(keys));
+    return describe(j);
+  };
+  EXPECT_TRUE(bit_identical(render_description(with_keys(2)), render_description(with_keys(0))));
+  const auto d = with_keys(2);
+  const auto s = scene::build_scene(d);
+  const pipeline::SceneRenderer renderer(d, s);
+  const scene::SceneMotion& motion = *renderer.motion();
+  const scene::Scene still = pipeline::build_scene_at(motion, 6.0);
+  const render::RayTracer still_tracer(scene::scene_eyes(still), still.leds, still.face);
+  const render::Instant at = instant_at(motion, 6.0);
+  eyeray::core::Pcg32 rng(5, 0, 0, 0);
+  int differ = 0;
+  const int rays = 20000;
+  for (int i = 0; i < rays; ++i) {
+    // From points in the anterior chamber (just behind the apex) in all directions.
+    const Vec3 o = still.eye.to_world(Vec3(0.3 * (rng.next_double() - 0.5), 0.3 * (rng.next_double() - 0.5), 12.5));
+    const double z = 2.0 * rng.next_double() - 1.0, phi = 2.0 * M_PI * rng.next_double();
+    const Vec3 dir(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z);
+    const auto a = renderer.tracer().intersect(o, dir, 1e-7, 1e30, &at);
+    const auto b = still_tracer.intersect(o, dir);
+    differ += a.has_value() != b.has_value() || (a && (a->surface != b->surface || std::abs(a->t - b->t) > 1e-9));
+  }
+  EXPECT_EQ(differ, 0) << " of " << rays;
+}
+
+TEST(MotionBlur, SkippedPixelsStayExactWithAMovingHead) {
+  // The eye's swept bounds in use: a head translating and turning in a wide view whose corners
+  // see nothing; skipping those pixels (and, with a face, the eye-only samples) changes no bit.
+  for (const std::string face : {std::string(), std::string(R"(, "eyelids": {"closedness": 0.2}, "face": {})")}) {
+    auto d = describe(R"({"camera": {"position_mm": [6, -10, 45], "look_at_mm": [0, 0, 5], "resolution_px": [96, 72],
+        "focal_length_mm": 2, "pixel_pitch_um": 20, "f_number": 2.8},
+      "leds": [{"position_mm": [-12, -8, 40], "radius_mm": 0.5}],
+      "render": {"samples_per_pixel": 8, "shading_samples_per_pixel": 2})" + face + R"(,
+      "motion": {"exposure_ms": 8, "eye": {"horizontal_deg_s": 300},
+                 "head": {"velocity_mm_s": [400, 150, 0], "angular_velocity_deg_s": [0, 90, 30]}}})");
+    const auto s = scene::build_scene(d);
+    const pipeline::SceneRenderer renderer(d, s);
+    int skipped = 0;
+    std::vector<render::BoundingSphere> balls;
+    for (const auto& b : renderer.tracer().bounding_balls()) balls.push_back({b.centre, b.radius});
+    const auto& in = s.camera.intrinsics();
+    for (int y = 0; y < in.height_px; ++y)
+      for (int x = 0; x < in.width_px; ++x)
+        skipped += render::pixel_bundle_misses(s.camera, render::PixelLensInverse(s.camera, x, y), true, balls);
+    std::cout << (face.empty() ? "bare eye: " : "face: ") << skipped << " of " << in.width_px * in.height_px
+              << " pixels skipped\n";
+    if (face.empty()) EXPECT_GT(skipped, 500);
+    const auto skipping = render_description(d);
+    d.render.skip_empty_pixels = false;
+    EXPECT_TRUE(bit_identical(skipping, render_description(d)));
+  }
+}
+
+TEST(MotionScene, TheWholeSpanIsCheckedNotOnlyTheKeys) {
+  // Found in review: the eye passing through the camera between two keys 159 ms apart, and
+  // Fick angles beyond 90 degrees mid-exposure, were accepted.
+  auto refusal = [](const std::string& json) -> std::string {
+    try {
+      pipeline::validate_motion(describe(json));
+    } catch (const eyeray::core::ValidationError& e) {
+      return e.messages().front();
+    }
+    return "accepted";
+  };
+  const std::string through = refusal(R"({"camera": {"position_mm": [0, 0, 60], "resolution_px": [32, 24], "fx_px": 40},
+      "motion": {"exposure_ms": 10000, "face_keys": 64, "head": {"velocity_mm_s": [0, 0, 10000]}}})");
+  EXPECT_NE(through.find("motion: at t = "), std::string::npos) << through;
+  EXPECT_NE(through.find("reaches the camera"), std::string::npos) << through;
+  const std::string spin = refusal(R"({"camera": {"position_mm": [0, 0, 60], "resolution_px": [32, 24], "fx_px": 40},
+      "motion": {"exposure_ms": 100, "eye": {"vertical_deg_s": 2000}}})");
+  EXPECT_NE(spin.find("Fick angles reach"), std::string::npos) << spin;
+  EXPECT_EQ(refusal(R"({"camera": {"position_mm": [0, 0, 60], "resolution_px": [32, 24], "fx_px": 40},
+      "motion": {"exposure_ms": 10, "eye": {"vertical_deg_s": 2000}}})"), "accepted");
 }
 
 }  // namespace

@@ -157,6 +157,20 @@ int main(int argc, char** argv) {
       // The built scene's camera: its focus distance (the magnification) resolved as for the render.
       const auto built = eyeray::scene::build_scene(description);
       const eyeray::model::Camera& camera = built.camera;
+      // A radiance rendered in motion holds the blur of its exposure: exposing it for another
+      // would not match (render.json beside it tells the exposure it was rendered over).
+      const auto render_json = std::filesystem::path(radiance_file).parent_path() / "render.json";
+      if (std::filesystem::exists(render_json)) {
+        const auto meta = eyeray::scene::read_json_file(render_json);
+        if (meta.contains("motion") && meta["motion"].is_object() && meta["motion"].contains("exposure_ms")) {
+          const double rendered_ms = meta["motion"]["exposure_ms"].get<double>();
+          if (rendered_ms != params.exposure_ms)
+            throw eyeray::core::ValidationError(
+                {"sensor.exposure_ms = " + eyeray::scene::show_number(params.exposure_ms) + ": " + radiance_file +
+                 " was rendered in motion over " + eyeray::scene::show_number(rendered_ms) +
+                 " ms (" + render_json.string() + "); its blur fits that exposure only"});
+        }
+      }
       const auto exr = eyeray::io::read_exr(radiance_file);
       const std::vector<float>* y = nullptr;
       for (const auto& [name, values] : exr.planes)
@@ -175,6 +189,7 @@ int main(int argc, char** argv) {
     }
     const auto scene = eyeray::scene::build_scene(description);
     if (validate_cmd->parsed()) {
+      eyeray::pipeline::validate_motion(description);  // every key of a motion, and its whole span
       std::cout << scene_file << ": valid\n";
       return 0;
     }

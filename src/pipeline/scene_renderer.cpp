@@ -45,17 +45,19 @@ namespace {
 /// margins, under the lids): where the lids move, the keys keep the triangles they all share,
 /// so that the hole is the union of the keys' holes, its rim still under the lids. A mesh whose
 /// vertices change in number cannot move (refused).
-void share_triangles(std::vector<scene::Scene>& keys, const std::vector<double>& key_times) {
-  if (keys.size() < 2) return;
-  for (std::size_t m = 0; m < keys.front().face.meshes.size(); ++m) {
-    const auto& first = keys.front().face.meshes[m];
+/// `scenes`: the keys at `key_times`, then any others (the mid-point's).
+void share_triangles(const std::vector<scene::Scene*>& scenes, const std::vector<double>& key_times) {
+  if (scenes.size() < 2) return;
+  for (std::size_t m = 0; m < scenes.front()->face.meshes.size(); ++m) {
+    const auto& first = scenes.front()->face.meshes[m];
     bool same = true;
-    for (std::size_t k = 1; k < keys.size(); ++k) {
-      const auto& mesh = keys[k].face.meshes[m];
+    for (std::size_t k = 1; k < scenes.size(); ++k) {
+      const auto& mesh = scenes[k]->face.meshes[m];
       if (mesh.positions.size() != first.positions.size())
         throw core::ValidationError({"motion: the face's mesh " + std::to_string(m) + " has " +
                                      std::to_string(mesh.positions.size()) + " vertices at t = " +
-                                     scene::show_number(key_times[k]) + " ms and " + std::to_string(first.positions.size()) +
+                                     (k < key_times.size() ? scene::show_number(key_times[k]) : std::string("the mid-point")) +
+                                     " ms and " + std::to_string(first.positions.size()) +
                                      " at t = 0; a mesh that changes its vertices cannot move"});
       same = same && mesh.triangles == first.triangles;
     }
@@ -63,15 +65,15 @@ void share_triangles(std::vector<scene::Scene>& keys, const std::vector<double>&
     using Triangle = std::decay_t<decltype(first.triangles.front())>;
     auto key_of = [](const Triangle& t) { return std::array<long long, 3>{t[0], t[1], t[2]}; };
     std::map<std::array<long long, 3>, std::size_t> count;
-    for (const auto& key : keys)
-      for (const auto& t : key.face.meshes[m].triangles) ++count[key_of(t)];
-    for (auto& key : keys) {
-      auto& mesh = key.face.meshes[m];
+    for (const scene::Scene* key : scenes)
+      for (const auto& t : key->face.meshes[m].triangles) ++count[key_of(t)];
+    for (scene::Scene* key : scenes) {
+      auto& mesh = key->face.meshes[m];
       model::TriangleMesh shared = mesh;
       shared.triangles.clear();
       shared.parts.clear();
       for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-        if (count[key_of(mesh.triangles[i])] == keys.size()) {
+        if (count[key_of(mesh.triangles[i])] == scenes.size()) {
           shared.triangles.push_back(mesh.triangles[i]);
           shared.parts.push_back(mesh.part(i));
         }
@@ -80,6 +82,46 @@ void share_triangles(std::vector<scene::Scene>& keys, const std::vector<double>&
   }
 }
 }  // namespace
+
+std::vector<scene::Scene> build_motion_keys(const scene::SceneMotion& motion) {
+  const scene::SceneDescription& d = motion.description();
+  std::vector<std::string> problems;
+  bool angle_reported = false, camera_reported = false, led_reported = false;
+  const int steps = 2048;
+  for (int i = 0; i <= steps; ++i) {
+    const double t = motion.span_ms() * i / steps;
+    const auto eyes = motion.eye_parameters_at(t);
+    for (const auto& e : eyes) {
+      const auto& g = e.geometry;
+      const double reach = std::max(g.eyeball_radius_mm, g.apex_z_mm());
+      const std::string at = "motion: at t = " + scene::show_number(t) + " ms: ";
+      if (e.gaze.kind == model::GazeParameters::Kind::fick && !angle_reported &&
+          !(std::abs(e.gaze.horizontal_deg) < 90.0 && std::abs(e.gaze.vertical_deg) < 90.0)) {
+        problems.push_back(at + "the eye's Fick angles reach (" + scene::show_number(e.gaze.horizontal_deg) + ", " +
+                           scene::show_number(e.gaze.vertical_deg) + ") deg; they must stay inside (-90, 90)");
+        angle_reported = true;
+      }
+      if (!camera_reported && (d.camera.position_mm - e.position_mm).norm() <= reach) {
+        problems.push_back(at + "the eye reaches the camera (camera.position_mm = " + scene::show_vec3(d.camera.position_mm) + ")");
+        camera_reported = true;
+      }
+      for (std::size_t k = 0; k < d.leds.size() && !led_reported; ++k)
+        if ((d.leds[k].position_mm - e.position_mm).norm() <= reach + d.leds[k].radius_mm) {
+          problems.push_back(at + "the eye reaches leds[" + std::to_string(k) + "]");
+          led_reported = true;
+        }
+    }
+  }
+  if (!problems.empty()) throw core::ValidationError(problems);
+  std::vector<scene::Scene> keys;
+  for (const double t : motion.key_times_ms()) keys.push_back(build_scene_at(motion, t));
+  return keys;
+}
+
+void validate_motion(const scene::SceneDescription& description) {
+  if (!description.motion) return;
+  build_motion_keys(scene::SceneMotion(description));
+}
 
 SceneRenderer::SceneRenderer(const scene::SceneDescription& description, const scene::Scene& scene) : scene_(scene) {
   const auto eyes = scene::scene_eyes(scene);
@@ -91,16 +133,30 @@ SceneRenderer::SceneRenderer(const scene::SceneDescription& description, const s
   motion_.emplace(description);
   const scene::SceneMotion& motion = *motion_;
   const std::vector<double> key_times = motion.key_times_ms();
-  for (const double t : key_times) keys_.push_back(build_scene_at(motion, t));
-  share_triangles(keys_, key_times);
+  keys_ = build_motion_keys(motion);
   mid_.emplace(build_scene_at(motion, motion.frame_mid_ms()));
+  // The truth's scene shares the keys' triangles too, so that what the truth and the still
+  // images see of the face is the mesh rendered.
+  std::vector<scene::Scene*> sharing;
+  for (auto& key : keys_) sharing.push_back(&key);
+  sharing.push_back(&*mid_);
+  share_triangles(sharing, key_times);
   std::vector<std::vector<const model::Eye*>> key_eyes;
   std::vector<const model::Face*> key_faces;
   for (const auto& key : keys_) {
     key_eyes.push_back(scene::scene_eyes(key));
     key_faces.push_back(&key.face);
   }
-  tracer_ = std::make_unique<render::RayTracer>(key_eyes, scene.leds, key_faces);
+  // The eyes at 513 times over the span, for their bounds: an eye may move between keys
+  // even where its poses at the keys agree.
+  const int sweep_steps = 512;
+  std::vector<std::vector<model::Eye>> sweep_eyes(sweep_steps + 1);
+  std::vector<std::vector<const model::Eye*>> sweep(sweep_steps + 1);
+  for (int i = 0; i <= sweep_steps; ++i) {
+    motion.eyes_at(motion.span_ms() * i / sweep_steps, sweep_eyes[static_cast<std::size_t>(i)]);
+    for (const auto& e : sweep_eyes[static_cast<std::size_t>(i)]) sweep[static_cast<std::size_t>(i)].push_back(&e);
+  }
+  tracer_ = std::make_unique<render::RayTracer>(key_eyes, scene.leds, key_faces, &sweep);
   exposure_.exposure_ms = motion.exposure_ms();
   exposure_.row_time_ms = motion.row_time_ms();
   exposure_.span_ms = motion.span_ms();
@@ -130,8 +186,15 @@ nlohmann::json truth_document(const scene::SceneDescription& description, const 
   std::optional<scene::SceneMotion> motion;
   std::optional<scene::Scene> mid;
   if (description.motion) {
+    // The truth of a motion that could not be rendered is refused as the render would be; its
+    // keys share their triangles with the mid-point's scene, as the render's do.
     motion.emplace(description);
+    std::vector<scene::Scene> keys = build_motion_keys(*motion);
     mid.emplace(build_scene_at(*motion, motion->frame_mid_ms()));
+    std::vector<scene::Scene*> sharing;
+    for (auto& key : keys) sharing.push_back(&key);
+    sharing.push_back(&*mid);
+    share_triangles(sharing, motion->key_times_ms());
   }
   const scene::Scene& truth_scene = mid ? *mid : scene;
   const truth::GroundTruth truth = scene::scene_ground_truth(truth_scene);

@@ -7,6 +7,7 @@
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/pipeline/render_job.hpp"
+#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/scene/scene.hpp"
 
 namespace eyeray::pipeline {
@@ -139,6 +140,7 @@ void run_sequence(const SequenceSpec& spec, const SequenceOptions& options) {
       d.render.image_index = static_cast<std::uint64_t>(k);
       if (options.samples_per_pixel) d.render.samples_per_pixel = *options.samples_per_pixel;
       scene::build_scene(d);  // the build's own checks (gaze target, lids, skin)
+      validate_motion(d);     // and a motion's, over its whole span
       descriptions.push_back(std::move(d));
     } catch (const core::ValidationError& e) {
       std::vector<std::string> messages;

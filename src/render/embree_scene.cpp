@@ -286,7 +286,8 @@ bool same_pose(const EyePose& a, const EyePose& b) {
 }  // namespace
 
 RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_keys,
-                     const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys)
+                     const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys,
+                     const std::vector<std::vector<const model::Eye*>>* eye_sweep)
     : impl_(std::make_unique<Impl>()) {
   if (eyes_at_keys.empty() || eyes_at_keys.front().empty()) throw std::invalid_argument("RayTracer: no eye");
   if (face_at_keys.size() != eyes_at_keys.size())
@@ -301,11 +302,14 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
       throw std::invalid_argument("RayTracer: the keys differ in their eyes, meshes or hairs");
   const std::vector<model::TriangleMesh>& meshes = face.meshes;
   SceneData& d = impl_->data;
+  const auto& sweep = eye_sweep ? *eye_sweep : eyes_at_keys;
+  for (const auto& at : sweep)
+    if (at.size() != eyes.size()) throw std::invalid_argument("RayTracer: the eye sweep differs in its eyes");
   // How far each eye reaches from its centre at any orientation: its eyeball, its corneal
   // apex and the rim of its iris disc.
   std::vector<bool> eye_moves(eyes.size(), false);
-  std::vector<double> eye_sweep(eyes.size(), 0.0);  // the farthest its centre gets from the first key's
-  std::vector<double> eye_step(eyes.size(), 0.0);   // the largest move of its centre between two keys
+  std::vector<double> eye_reach_shift(eyes.size(), 0.0);  // the farthest its centre gets from the first key's
+  std::vector<double> eye_step(eyes.size(), 0.0);  // the largest move of its centre between two times of the sweep
   for (std::size_t k = 0; k < eyes.size(); ++k) {
     const model::Eye& eye = *eyes[k];
     const auto& g = eye.geometry();
@@ -320,12 +324,12 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     d.primitives.push_back({Surface::cornea, Vec3::Zero(), g.cornea_radius_mm, -1, ki});
     d.primitives.push_back({Surface::sclera, Vec3::Zero(), g.eyeball_radius_mm, -1, ki});
     d.primitives.push_back({Surface::iris, Vec3::Zero(), g.iris_radius_mm, -1, ki});
-    for (std::size_t key = 1; key < key_count; ++key) {
-      const model::Eye& at_key = *eyes_at_keys[key][k];
-      eye_moves[k] = eye_moves[k] || !same_pose(EyePose::of(at_key), e.pose);
-      eye_sweep[k] = std::max(eye_sweep[k], (at_key.eyeball_centre_world() - e.pose.eyeball_centre).norm());
-      eye_step[k] = std::max(eye_step[k], (at_key.eyeball_centre_world() -
-                                           eyes_at_keys[key - 1][k]->eyeball_centre_world()).norm());
+    for (std::size_t i = 0; i < sweep.size(); ++i) {
+      const model::Eye& at = *sweep[i][k];
+      eye_moves[k] = eye_moves[k] || !same_pose(EyePose::of(at), e.pose);
+      eye_reach_shift[k] = std::max(eye_reach_shift[k], (at.eyeball_centre_world() - e.pose.eyeball_centre).norm());
+      if (i > 0)
+        eye_step[k] = std::max(eye_step[k], (at.eyeball_centre_world() - sweep[i - 1][k]->eyeball_centre_world()).norm());
     }
   }
   auto reach_of = [&](std::size_t k) {
@@ -338,14 +342,14 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
   for (Primitive& p : d.primitives) {
     const EyePose& e = d.eyes[p.eye].pose;
     if (p.surface != Surface::led && eye_moves[static_cast<std::size_t>(p.eye)]) {
-      // An eye in motion: the union of its reach's boxes at the keys, grown by the largest
-      // step between keys (its centre's path between two keys stays that close to them).
+      // An eye in motion: the union of its reach's boxes at the sweep's times, grown by the
+      // largest step between them (its centre's path between two times stays that close).
       const std::size_t k = static_cast<std::size_t>(p.eye);
       const double r = reach_of(k) + eye_step[k];
       p.lower = Vec3::Constant(std::numeric_limits<double>::infinity());
       p.upper = -p.lower;
-      for (std::size_t key = 0; key < key_count; ++key) {
-        const Vec3 c = eyes_at_keys[key][k]->eyeball_centre_world();
+      for (const auto& at : sweep) {
+        const Vec3 c = at[k]->eyeball_centre_world();
         p.lower = p.lower.cwiseMin(c - Vec3::Constant(r));
         p.upper = p.upper.cwiseMax(c + Vec3::Constant(r));
       }
@@ -410,7 +414,7 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     const model::Eye* eye = eyes[k];
     const auto& g = eye->geometry();
     if (eye_moves[k]) {
-      impl_->balls.push_back({eye->eyeball_centre_world(), reach_of(k) + eye_sweep[k] + eye_step[k] + 1e-6});
+      impl_->balls.push_back({eye->eyeball_centre_world(), reach_of(k) + eye_reach_shift[k] + eye_step[k] + 1e-6});
       continue;
     }
     impl_->balls.push_back({eye->eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});

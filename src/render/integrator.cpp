@@ -64,6 +64,7 @@ struct Integrator::PixelCache {
   std::vector<CorneaSamplingPoint> cornea_sampling;  // per LED, for first diffuse vertices
   std::vector<double> led_irradiance;  // per LED, MNEE at the pixel's first iris vertex (< 0: none yet)
   int eye = -1;  // the eye whose iris the cache holds (the first one met); other eyes do without
+  Vec3 axis = Vec3::Zero();  // in motion: that eye's optical axis when the cache was filled
 };
 
 struct Integrator::PathState {
@@ -476,8 +477,15 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
   // which costs one MNEE connection instead of N at little extra variance, since the LEDs'
   // shares vary slowly across a pixel.
   // The pixel's cache serves the first eye whose iris it meets.
-  if (st.cache && first_diffuse && st.cache->eye < 0) st.cache->eye = hit.eye_index;
-  const bool use_cache = st.cache && st.cache->eye == hit.eye_index;
+  if (st.cache && first_diffuse && st.cache->eye < 0) {
+    st.cache->eye = hit.eye_index;
+    st.cache->axis = eye.optical_axis_world();
+  }
+  // In motion, a sample whose eye has turned by more than 1 degree since the cache was
+  // filled does without it: the shared sampling point and the LEDs' shares would still be
+  // unbiased, but noisier (4.7 times the variance after 8 degrees, found in review).
+  const bool use_cache = st.cache && st.cache->eye == hit.eye_index &&
+                         (!st.eyes || st.cache->axis.dot(eye.optical_axis_world()) >= std::cos(core::deg_to_rad(1.0)));
   auto mnee = [&](std::size_t j) {
     const Vec2 u(rng.next_double(), rng.next_double());
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.

@@ -23,7 +23,18 @@ SceneMotion::SceneMotion(const SceneDescription& description) : description_(des
     } catch (const core::GeometryError& e) {
       throw core::ValidationError({"eye.gaze.target_mm = " + show_vec3(p->gaze.target_mm) + ": " + e.what()});
     }
-    eyes_.push_back({*p, eye, eye.horizontal_deg(), eye.vertical_deg(), eye.torsion_deg()});
+    EyeStart start{*p, eye, eye.horizontal_deg(), eye.vertical_deg(), eye.torsion_deg()};
+    // In motion the eye turns in the head from its Fick angles at t = 0 (a target is not
+    // followed: no vestibulo-ocular reflex); a scene whose motion moves nothing keeps its gaze
+    // as given, so that its eyes are exactly the still scene's.
+    if (motion_.moves()) {
+      start.parameters.gaze.kind = model::GazeParameters::Kind::fick;
+      start.parameters.gaze.horizontal_deg = start.horizontal_deg;
+      start.parameters.gaze.vertical_deg = start.vertical_deg;
+      start.parameters.gaze.torsion_deg = start.torsion_deg;
+      start.eye = model::Eye::build(start.parameters);
+    }
+    eyes_.push_back(start);
   }
   pivot_mm_ = description.head ? description.head->position_mm : description.eye.position_mm;
   const model::Eye first = model::Eye::build(description.eye);
@@ -49,14 +60,10 @@ std::vector<model::EyeParameters> SceneMotion::eye_parameters_at(double t_ms) co
   const model::RigidDisplacement head = head_at(t_ms);
   std::vector<model::EyeParameters> out;
   for (const EyeStart& start : eyes_) {
-    model::EyeParameters p = start.parameters;
-    // Unmoved, the gaze stays as given (a target stays a target, so that the eye is built
-    // exactly as the still scene builds it).
+    model::EyeParameters p = start.parameters;  // in motion: Fick angles (see the constructor)
     if (offset.x() != 0.0 || offset.y() != 0.0) {
-      p.gaze.kind = model::GazeParameters::Kind::fick;
       p.gaze.horizontal_deg = start.horizontal_deg + offset.x();
       p.gaze.vertical_deg = start.vertical_deg + offset.y();
-      p.gaze.torsion_deg = start.torsion_deg;
     }
     if (!head.identity()) {
       p.position_mm = head.apply(p.position_mm);
@@ -69,7 +76,7 @@ std::vector<model::EyeParameters> SceneMotion::eye_parameters_at(double t_ms) co
 
 void SceneMotion::eyes_at(double t_ms, std::vector<model::Eye>& eyes) const {
   // The renderer asks for every camera sample: unmoved eyes are the ones built at t = 0
-  // (what Eye::build gives for their parameters, without solving a target again).
+  // (what Eye::build gives for their parameters).
   const core::Vec2 offset = motion_.eye.fick_offset_deg(t_ms);
   if (offset.x() == 0.0 && offset.y() == 0.0 && !motion_.head.moves()) {
     for (const EyeStart& start : eyes_) eyes.push_back(start.eye);

@@ -48,6 +48,14 @@ class SceneRenderer {
 /// whose messages name the time).
 scene::Scene build_scene_at(const scene::SceneMotion& motion, double t_ms);
 
+/// Checks the whole motion (a ValidationError naming the time of each kind of problem): at
+/// 2049 times over the span, every eye's Fick angles inside (-90, 90) deg and its reach clear
+/// of the camera and of every LED; and builds the still scene at every key time (each checked
+/// as a still scene is). Returns the key scenes.
+std::vector<scene::Scene> build_motion_keys(const scene::SceneMotion& motion);
+/// The same checks, for `eyeray validate` and `eyeray truth` (nothing for a still scene).
+void validate_motion(const scene::SceneDescription& description);
+
 /// truth.json's document for a scene (docs/ground-truth.md): of the scene itself, or in
 /// motion of the still scene at the frame's mid-point, with the motion's own truth under
 /// "motion" (docs/motion.md).

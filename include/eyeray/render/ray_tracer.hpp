@@ -76,8 +76,12 @@ class RayTracer {
   /// mesh's triangles and each hair's points); the eyes' analytic surfaces are posed exactly,
   /// per query, by the Instant it carries (none: the first key's). Every key has the same
   /// number of eyes and the same meshes and hairs.
+  /// `eye_sweep` (optional): the eyes at many times over the span (the keys alone, by
+  /// default): whether an eye moves, and how far, is judged from them, so that an eye that
+  /// returns to the same pose at every key but moves between them is still bounded.
   RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_keys, const std::vector<model::Led>& leds,
-            const std::vector<const model::Face*>& face_at_keys);
+            const std::vector<const model::Face*>& face_at_keys,
+            const std::vector<std::vector<const model::Eye*>>* eye_sweep = nullptr);
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;

@@ -153,6 +153,7 @@ class SceneMotion {
   explicit SceneMotion(const SceneDescription& description);
 
   const MotionDescription& motion() const { return motion_; }
+  const SceneDescription& description() const { return description_; }
   double exposure_ms() const { return motion_.exposure_ms; }
   double row_time_ms() const { return motion_.row_time_us * 1e-3; }
   /// From the start of row 0's exposure to the end of the last row's.
