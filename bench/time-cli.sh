@@ -18,8 +18,8 @@ for scene in examples/*.json; do
   awk -v s="$scene" -v t=$((end - start)) -v n="$runs" 'BEGIN { printf "%-28s %8.2f ms per run (%d runs)\n", s, t / n / 1e6, n }'
 done
 # The main job: `eyeray render` of the default example (image, auxiliary images, truth), and
-# of the example with the whole face.
-for scene in near-eye.json near-eye-face.json; do
+# of the example with the whole face, and of the face in motion (a saccade during the exposure).
+for scene in near-eye.json near-eye-face.json saccade-blur.json; do
   for spp in 16 64; do
     start=$(date +%s%N)
     "$bin" render "examples/$scene" -o "$out/render" --spp "$spp" 2>/dev/null
