@@ -60,6 +60,7 @@ add_library(eyeray
   src/render/integrator.cpp
   src/pipeline/render_job.cpp
   src/pipeline/scene_renderer.cpp
+  src/pipeline/dataset.cpp
   src/pipeline/sequence.cpp
 )
 target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -6,11 +6,14 @@
 #include "eyeray/pipeline/sequence.hpp"
 #include "eyeray/scene/scene.hpp"
 
+#include <signal.h>
 #include <sys/wait.h>
 
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <map>
+#include <thread>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -767,3 +770,129 @@ TEST(CliTruth, SecondEyeIsWrittenWithItsOwnSection) {
 }
 
 }  // namespace
+
+// ---- dataset ------------------------------------------------------------------------------
+
+namespace {
+
+const char* kDatasetScene = R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10],
+  "resolution_px": [64, 48], "focal_length_mm": 0.35, "pixel_pitch_um": 3, "f_number": 4},
+  "eye": {"pupil_radius_mm": 2.5, "gaze": {"horizontal_deg": 10}},
+  "leds": [{"position_mm": [-12, -20, 34], "radius_mm": 0.5}],
+  "eyelids": {"closedness": 0.1}, "face": {},
+  "render": {"samples_per_pixel": 8, "coverage_samples_per_axis": 2}})";
+
+const char* kDatasetSpec = R"({"schema": "eyeray.dataset/1", "scene": "scene.json", "count": 12, "seed": 9,
+  "parameters": {"eye.gaze.horizontal_deg": {"uniform": [-15, 15]},
+                 "eye.gaze.vertical_deg": {"truncated_normal": {"mean": 0, "sigma": 6, "low": -10, "high": 10}},
+                 "eyelids.closedness": {"choice": [0.0, 0.2, 0.4]}}})";
+
+std::map<std::string, std::string> tree(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = read_text(e.path());
+  return files;
+}
+
+/// Starts the program in the background (stdout and stderr to /dev/null); returns its pid.
+pid_t spawn(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv{const_cast<char*>(kCli.c_str())};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    freopen("/dev/null", "w", stdout);
+    freopen("/dev/null", "w", stderr);
+    execv(kCli.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+std::size_t records_in(const fs::path& dir) {
+  if (!fs::is_directory(dir / "records")) return 0;
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir / "records")) n += e.path().filename().string()[0] != '.';
+  return n;
+}
+
+}  // namespace
+
+// The same dataset made whole; by 3 shard processes running at once into one directory; by 3
+// into their own directories, merged with `eyeray dataset merge`; and by a run killed with
+// SIGKILL in the middle, then resumed: every file the same bytes.
+TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
+  TempDir dir;
+  write_text(dir / "scene.json", kDatasetScene);
+  write_text(dir / "spec.json", kDatasetSpec);
+  const std::string spec = quote((dir / "spec.json").string());
+  const CliResult whole = run("dataset " + spec + " -o " + quote((dir / "whole").string()) + " --threads 1");
+  ASSERT_EQ(whole.exit_code, 0) << describe(whole);
+  EXPECT_TRUE(contains(whole.err, "all 12 samples complete, manifest.jsonl written")) << whole.err;
+  const auto reference = tree(dir / "whole");
+  // Three processes at once, one directory.
+  std::vector<pid_t> shards;
+  for (int k = 0; k < 3; ++k)
+    shards.push_back(spawn({"dataset", (dir / "spec.json").string(), "-o", (dir / "shared").string(), "--shard",
+                            std::to_string(k) + "/3", "--threads", "1"}));
+  for (const pid_t pid : shards) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
+  // The last to finish may have seen another's samples still missing: a rerun (or merge)
+  // writes the manifest; the samples themselves are all there.
+  EXPECT_EQ(records_in(dir / "shared"), 12u);
+  if (!fs::exists(dir / "shared" / "manifest.jsonl"))
+    ASSERT_EQ(run("dataset " + spec + " -o " + quote((dir / "shared").string())).exit_code, 0);
+  EXPECT_EQ(tree(dir / "shared"), reference);
+  // Three directories, merged.
+  std::string parts;
+  for (int k = 0; k < 3; ++k) {
+    const fs::path part = dir / ("part" + std::to_string(k));
+    ASSERT_EQ(run("dataset " + spec + " -o " + quote(part.string()) + " --shard " + std::to_string(k) + "/3").exit_code, 0);
+    parts += " " + quote(part.string());
+  }
+  const CliResult merged = run("dataset merge" + parts + " -o " + quote((dir / "merged").string()));
+  ASSERT_EQ(merged.exit_code, 0) << describe(merged);
+  EXPECT_EQ(tree(dir / "merged"), reference);
+  // Killed after its third sample, then resumed.
+  const pid_t victim = spawn({"dataset", (dir / "spec.json").string(), "-o", (dir / "killed").string(), "--threads", "1"});
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (records_in(dir / "killed") < 3 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  kill(victim, SIGKILL);
+  int status = 0;
+  waitpid(victim, &status, 0);
+  const std::size_t before = records_in(dir / "killed");
+  std::cout << "killed with " << before << " of 12 samples complete\n";
+  EXPECT_GE(before, 3u);
+  EXPECT_LT(before, 12u);
+  EXPECT_FALSE(fs::exists(dir / "killed" / "manifest.jsonl"));
+  const CliResult resumed = run("dataset " + spec + " -o " + quote((dir / "killed").string()));
+  ASSERT_EQ(resumed.exit_code, 0) << describe(resumed);
+  EXPECT_TRUE(contains(resumed.err, std::to_string(before) + " already complete")) << resumed.err;
+  EXPECT_EQ(tree(dir / "killed"), reference);
+}
+
+TEST(CliDataset, ABadSpecIsRefusedAndNothingIsWritten) {
+  TempDir dir;
+  write_text(dir / "scene.json", kDatasetScene);
+  for (const auto& [parameters, message] :
+       std::vector<std::pair<std::string, std::string>>{
+           {R"("eye.pupil_radius": {"uniform": [1, 2]})", "eye.pupil_radius: unknown key"},
+           {R"("eye.gaze.horizontal_deg": {"uniform": [5, -5]})", "low (5.0) must not exceed high (-5.0)"},
+           {R"("eye.gaze.vertical_deg": {"normal": {"mean": 0, "sigma": -2}})", "normal.sigma = -2: must be >= 0"}}) {
+    write_text(dir / "bad.json", R"({"schema": "eyeray.dataset/1", "scene": "scene.json", "count": 3, "parameters": {)" +
+                                     parameters + "}}");
+    const CliResult r = run("dataset " + quote((dir / "bad.json").string()) + " -o " + quote((dir / "out").string()));
+    EXPECT_EQ(r.exit_code, 2) << describe(r);
+    EXPECT_TRUE(contains(r.err, message)) << describe(r);
+    EXPECT_FALSE(fs::exists(dir / "out"));
+  }
+  write_text(dir / "spec.json", kDatasetSpec);
+  const CliResult shard = run("dataset " + quote((dir / "spec.json").string()) + " -o " + quote((dir / "out").string()) +
+                              " --shard 3/3");
+  EXPECT_EQ(shard.exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}

@@ -16,6 +16,7 @@
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/truth_json.hpp"
+#include "eyeray/pipeline/dataset.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/pipeline/sequence.hpp"
@@ -114,7 +115,79 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{2147483647}));
   expose_cmd->add_option("--set", overrides, set_help);
 
+  std::string dataset_file, shard_text;
+  auto* dataset_cmd = app.add_subcommand(
+      "dataset", "generate a dataset: sampled scenes rendered with their truth and a manifest (resumable, shardable)");
+  dataset_cmd->add_option("spec", dataset_file, "dataset spec (JSON, docs/datasets.md)");
+  dataset_cmd->add_option("-o,--output", output_directory, "output directory");
+  dataset_cmd->add_option("--shard", shard_text, "render only shard K of N (K/N, 0 <= K < N; samples i with i mod N = K)");
+  dataset_cmd->add_option("--threads", threads, "worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  std::vector<std::string> merge_inputs;
+  std::string merge_output;
+  auto* merge_cmd = dataset_cmd->add_subcommand("merge", "gather the shards of one dataset from several directories");
+  merge_cmd->add_option("inputs", merge_inputs, "dataset directories")->required();
+  merge_cmd->add_option("-o,--output", merge_output, "the merged directory")->required();
+
   CLI11_PARSE(app, argc, argv);
+
+  if (merge_cmd->parsed()) {
+    try {
+      std::vector<std::filesystem::path> inputs(merge_inputs.begin(), merge_inputs.end());
+      const auto missing = eyeray::pipeline::merge_datasets(inputs, merge_output);
+      std::cerr << "eyeray: merged " << inputs.size() << " directories into " << merge_output << "; "
+                << (missing == 0 ? std::string("complete, manifest.jsonl written")
+                                 : std::to_string(missing) + " samples still missing")
+                << "\n";
+      return 0;
+    } catch (const eyeray::core::ValidationError& e) {
+      std::cerr << "eyeray: dataset merge:\n";
+      for (const auto& m : e.messages()) std::cerr << "  " << m << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "eyeray: error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  if (dataset_cmd->parsed()) {
+    if (dataset_file.empty() || output_directory.empty()) {
+      std::cerr << "eyeray dataset: give the spec and -o DIR (or: eyeray dataset merge DIR... -o OUT)\n";
+      return 2;
+    }
+    try {
+      const auto spec = eyeray::pipeline::load_dataset_file(dataset_file);
+      eyeray::pipeline::DatasetOptions options;
+      options.output_directory = output_directory;
+      if (!shard_text.empty()) options.shard = eyeray::pipeline::parse_shard(shard_text);
+      const int thread_count = threads.value_or(tbb::info::default_concurrency());
+      tbb::global_control pool(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(thread_count));
+      if (isatty(STDERR_FILENO))
+        options.progress = [](const eyeray::pipeline::DatasetProgress& p) {
+          const double rate = p.seconds > 0.0 ? p.done / p.seconds : 0.0;
+          const double eta = rate > 0.0 ? (p.total - p.done) / rate : 0.0;
+          std::fprintf(stderr, "\r[dataset] %llu / %llu samples  %.2f img/s  ETA %.0f s   ",
+                       static_cast<unsigned long long>(p.done), static_cast<unsigned long long>(p.total), rate, eta);
+          if (p.done == p.total) std::fprintf(stderr, "\n");
+          std::fflush(stderr);
+        };
+      const auto report = eyeray::pipeline::run_dataset(spec, options);
+      std::cerr << "eyeray: dataset " << output_directory << ": shard " << options.shard.index << "/" << options.shard.count
+                << ": rendered " << report.rendered << ", " << report.already_complete << " already complete, in "
+                << report.seconds << " s (" << (report.seconds > 0.0 ? report.rendered / report.seconds : 0.0)
+                << " img/s); "
+                << (report.manifest_written ? std::string("all ") + std::to_string(spec.count) +
+                                                  " samples complete, manifest.jsonl written"
+                                            : std::to_string(report.missing) + " samples of the dataset still missing")
+                << "\n";
+      return 0;
+    } catch (const eyeray::core::ValidationError& e) {
+      std::cerr << "eyeray: " << dataset_file << ": invalid dataset:\n";
+      for (const auto& m : e.messages()) std::cerr << "  " << m << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "eyeray: error: " << e.what() << "\n";
+      return 1;
+    }
+  }
 
   if (sequence_cmd->parsed()) {
     try {

@@ -10,9 +10,12 @@
 namespace eyeray::sensor {
 
 double standard_normal(core::Pcg32& rng) {
-  // The inverse of the normal CDF at a uniform in (0, 1) (P. J. Acklam's rational
-  // approximation, relative error below 1.2e-9): a rational function over the central 95 %,
-  // of sqrt(-2 log p) in the tails.
+  return normal_quantile((rng.next_uint() + 0.5) * 0x1.0p-32);  // in (0, 1), never 0 or 1
+}
+
+double normal_quantile(double p) {
+  // The inverse of the normal CDF (P. J. Acklam's rational approximation, relative error
+  // below 1.2e-9): a rational function over the central 95 %, of sqrt(-2 log p) in the tails.
   static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
                                  1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
   static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
@@ -21,7 +24,6 @@ double standard_normal(core::Pcg32& rng) {
                                  -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
   static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
                                  3.754408661907416e+00};
-  const double p = (rng.next_uint() + 0.5) * 0x1.0p-32;  // in (0, 1), never 0 or 1
   constexpr double low = 0.02425;
   if (p < low || p > 1.0 - low) {
     const double q = std::sqrt(-2.0 * std::log(p < low ? p : 1.0 - p));

@@ -16,6 +16,9 @@ namespace eyeray::sensor {
 
 /// A standard normal variate (inverse CDF of one uniform).
 double standard_normal(core::Pcg32& rng);
+/// The standard normal's quantile at p in (0, 1) (Acklam's approximation, relative error
+/// below 1.2e-9).
+double normal_quantile(double p);
 
 /// A Poisson variate of mean `mean` (>= 0; 0 gives 0; above 2^52, or not finite:
 /// std::invalid_argument).

@@ -1,0 +1,722 @@
+// Dataset generation, resumable and splittable into shards (see dataset.hpp,
+// docs/datasets.md). The truncated normal is drawn by inverting its CDF (one uniform per
+// variate), the normal by Acklam's quantile (sensor/random_variates).
+#include "eyeray/pipeline/dataset.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "eyeray/core/errors.hpp"
+#include "eyeray/core/rng.hpp"
+#include "eyeray/io/atomic_file.hpp"
+#include "eyeray/io/exr.hpp"
+#include "eyeray/io/png.hpp"
+#include "eyeray/io/truth_json.hpp"
+#include "eyeray/pipeline/render_job.hpp"
+#include "eyeray/pipeline/scene_renderer.hpp"
+#include "eyeray/render/coverage.hpp"
+#include "eyeray/scene/scene.hpp"
+#include "eyeray/sensor/random_variates.hpp"
+
+namespace eyeray::pipeline {
+
+using scene::Json;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::vector<std::string> file_kinds = {"image", "image16", "radiance", "labels", "truth", "sensor"};
+
+std::string directory_of(const std::string& kind) { return kind == "image" ? "images" : kind; }
+std::string extension_of(const std::string& kind) {
+  if (kind == "radiance") return ".exr";
+  if (kind == "truth") return ".json";
+  return ".png";
+}
+
+/// FNV-1a, 64 bits: the key of a parameter's random stream (its path, not its position, so
+/// that adding a parameter leaves the others' draws alone).
+std::uint64_t path_key(const std::string& path) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const unsigned char c : path) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+/// A number, or a non-empty array of numbers.
+bool numbers_of(const Json& v, std::vector<double>& out, bool& vector) {
+  out.clear();
+  if (v.is_number()) {
+    out.push_back(v.get<double>());
+    vector = false;
+    return std::isfinite(out.front());
+  }
+  if (!v.is_array() || v.empty()) return false;
+  for (const auto& e : v) {
+    if (!e.is_number()) return false;
+    out.push_back(e.get<double>());
+    if (!std::isfinite(out.back())) return false;
+  }
+  vector = true;
+  return true;
+}
+
+Json as_json(const std::vector<double>& values, bool vector) {
+  if (!vector) return values.front();
+  Json a = Json::array();
+  for (const double v : values) a.push_back(v);
+  return a;
+}
+
+/// The value at a dotted path of a document (array elements by index), or nullptr.
+const Json* find_path(const Json& document, const std::string& path) {
+  const Json* node = &document;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = path.find('.', start);
+    const std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (node->is_object()) {
+      if (!node->contains(key)) return nullptr;
+      node = &(*node)[key];
+    } else if (node->is_array()) {
+      if (key.empty() || key.find_first_not_of("0123456789") != std::string::npos || key.size() > 9) return nullptr;
+      const std::size_t i = std::stoul(key);
+      if (i >= node->size()) return nullptr;
+      node = &(*node)[i];
+    } else {
+      return nullptr;
+    }
+    if (dot == std::string::npos) return node;
+    start = dot + 1;
+  }
+}
+
+double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+Distribution parse_distribution(const Json& value, const std::string& where, scene::Problems& problems) {
+  Distribution d;
+  static const std::vector<std::string> kinds = {"uniform", "normal", "truncated_normal", "choice", "grid", "list",
+                                                 "relative_to"};
+  auto fail = [&](const std::string& message) { problems.add(message); };
+  if (!value.is_object()) {
+    fail(where + " = " + scene::show(value) + ": must be an object with one of uniform, normal, truncated_normal, "
+         "choice, grid, list, relative_to");
+    return d;
+  }
+  std::vector<std::string> given;
+  for (const auto& [key, v] : value.items()) {
+    if (std::find(kinds.begin(), kinds.end(), key) != kinds.end()) given.push_back(key);
+    else if (key != "offset") fail(where + "." + key + ": unknown key (allowed: uniform, normal, truncated_normal, choice, grid, list, relative_to, offset)");
+  }
+  if (given.size() != 1) {
+    fail(where + " = " + scene::show(value) + ": must give exactly one of uniform, normal, truncated_normal, choice, "
+         "grid, list, relative_to");
+    return d;
+  }
+  const std::string kind = given.front();
+  const Json& arg = value[kind];
+  const std::string at = where + "." + kind;
+  if (value.contains("offset") && kind != "relative_to") fail(where + ".offset: only with relative_to");
+  auto number_pair = [&](const Json& a, const Json& b, std::vector<double>& lo, std::vector<double>& hi,
+                         const std::string& what) {
+    bool va = false, vb = false;
+    if (!numbers_of(a, lo, va) || !numbers_of(b, hi, vb) || va != vb || lo.size() != hi.size()) {
+      fail(at + " = " + scene::show(arg) + ": " + what + " must be two numbers, or two arrays of numbers of one length");
+      return false;
+    }
+    d.vector = va;
+    return true;
+  };
+  if (kind == "uniform") {
+    d.kind = Distribution::Kind::uniform;
+    if (!arg.is_array() || arg.size() != 2) {
+      fail(at + " = " + scene::show(arg) + ": must be [low, high]");
+      return d;
+    }
+    if (!number_pair(arg[0], arg[1], d.low, d.high, "low and high")) return d;
+    for (std::size_t i = 0; i < d.low.size(); ++i)
+      if (d.low[i] > d.high[i]) {
+        fail(at + " = " + scene::show(arg) + ": low (" + scene::show_number(d.low[i]) + ") must not exceed high (" +
+             scene::show_number(d.high[i]) + ")");
+        break;
+      }
+  } else if (kind == "normal" || kind == "truncated_normal") {
+    d.kind = kind == "normal" ? Distribution::Kind::normal : Distribution::Kind::truncated_normal;
+    scene::ObjectReader r(&arg, at, problems);
+    const Json* mean = r.get("mean");
+    const Json* sigma = r.get("sigma");
+    const Json* low = kind == "truncated_normal" ? r.get("low") : nullptr;
+    const Json* high = kind == "truncated_normal" ? r.get("high") : nullptr;
+    r.finish();
+    if (!arg.is_object()) return d;
+    if (!mean || !sigma) {
+      fail(at + ": needs mean and sigma");
+      return d;
+    }
+    if (!number_pair(*mean, *sigma, d.mean, d.sigma, "mean and sigma")) return d;
+    for (std::size_t i = 0; i < d.sigma.size(); ++i)
+      if (d.sigma[i] < 0.0 || (kind == "truncated_normal" && d.sigma[i] == 0.0)) {
+        fail(at + ".sigma = " + scene::show(*sigma) + ": must be " + (kind == "normal" ? ">= 0" : "> 0"));
+        break;
+      }
+    if (kind == "truncated_normal") {
+      if (!low || !high) {
+        fail(at + ": needs low and high");
+        return d;
+      }
+      const bool vector = d.vector;
+      if (!number_pair(*low, *high, d.low, d.high, "low and high")) return d;
+      if (d.vector != vector || d.low.size() != d.mean.size()) {
+        fail(at + ": mean, sigma, low and high must be all numbers, or all arrays of one length");
+        return d;
+      }
+      for (std::size_t i = 0; i < d.low.size(); ++i) {
+        if (!(d.low[i] < d.high[i])) {
+          fail(at + ".low = " + scene::show(*low) + ": must be below high (" + scene::show(*high) + ")");
+          break;
+        }
+        if (d.sigma[i] > 0.0 &&
+            normal_cdf((d.high[i] - d.mean[i]) / d.sigma[i]) - normal_cdf((d.low[i] - d.mean[i]) / d.sigma[i]) < 1e-9) {
+          fail(at + ": [low, high] lies too far in the tail of the normal (probability below 1e-9)");
+          break;
+        }
+      }
+    }
+  } else if (kind == "choice") {
+    d.kind = Distribution::Kind::choice;
+    const Json* values = &arg;
+    if (arg.is_object()) {
+      scene::ObjectReader r(&arg, at, problems);
+      values = r.get("values");
+      const Json* weights = r.get("weights");
+      r.finish();
+      if (!values) {
+        fail(at + ".values: required");
+        return d;
+      }
+      if (weights) {
+        std::vector<double> w;
+        bool vector = false;
+        double sum = 0.0;
+        if (!numbers_of(*weights, w, vector) || !vector || w.size() != values->size()) {
+          fail(at + ".weights = " + scene::show(*weights) + ": must be an array of numbers, one per value");
+          return d;
+        }
+        for (const double x : w) {
+          if (x < 0.0) {
+            fail(at + ".weights = " + scene::show(*weights) + ": must not be negative");
+            return d;
+          }
+          sum += x;
+        }
+        if (!(sum > 0.0)) {
+          fail(at + ".weights = " + scene::show(*weights) + ": must not all be 0");
+          return d;
+        }
+        for (double& x : w) x /= sum;
+        d.weights = w;
+      }
+    }
+    if (!values->is_array() || values->empty()) {
+      fail(at + " = " + scene::show(arg) + ": must be a non-empty array of values (or {values, weights})");
+      return d;
+    }
+    d.values.assign(values->begin(), values->end());
+  } else if (kind == "grid" || kind == "list") {
+    d.kind = kind == "grid" ? Distribution::Kind::grid : Distribution::Kind::list;
+    if (!arg.is_array() || arg.empty()) {
+      fail(at + " = " + scene::show(arg) + ": must be a non-empty array of values");
+      return d;
+    }
+    d.values.assign(arg.begin(), arg.end());
+  } else {
+    d.kind = Distribution::Kind::relative;
+    if (!arg.is_string() || arg.get<std::string>().empty()) {
+      fail(at + " = " + scene::show(arg) + ": must be a scene path (a string)");
+      return d;
+    }
+    d.relative_to = arg.get<std::string>();
+    d.offset = value.contains("offset") ? value["offset"] : Json(0.0);
+    std::vector<double> o;
+    if (!numbers_of(d.offset, o, d.vector)) fail(where + ".offset = " + scene::show(d.offset) + ": must be a number or an array of numbers");
+  }
+  return d;
+}
+
+std::string index_name(std::uint64_t index, std::uint64_t count) {
+  int digits = 6;
+  for (std::uint64_t n = count > 0 ? count - 1 : 0; n >= 1000000; n /= 10) ++digits;
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%0*llu", digits, static_cast<unsigned long long>(index));
+  return buffer;
+}
+
+/// Values of every parameter for sample `index`; `override` (path, value) replaces one
+/// parameter's draw (and what is tied to it follows).
+Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, const std::string& override_path = "",
+              const Json& override_value = nullptr) {
+  Json values = Json::object();
+  // The grid: every combination of the grid parameters' values (the first parameter in the
+  // spec's sorted order varying slowest), sample i taking combination i mod their number.
+  std::vector<const DatasetParameter*> grid;
+  for (const auto& p : spec.parameters)
+    if (p.distribution.kind == Distribution::Kind::grid) grid.push_back(&p);
+  std::sort(grid.begin(), grid.end(), [](auto* a, auto* b) { return a->path < b->path; });
+  std::map<std::string, std::size_t> grid_choice;
+  std::uint64_t rest = index;
+  std::uint64_t combinations = 1;
+  for (const auto* g : grid) combinations *= g->distribution.values.size();
+  rest %= combinations;
+  for (auto it = grid.rbegin(); it != grid.rend(); ++it) {
+    const std::size_t n = (*it)->distribution.values.size();
+    grid_choice[(*it)->path] = static_cast<std::size_t>(rest % n);
+    rest /= n;
+  }
+  for (const auto& p : spec.parameters) {
+    const Distribution& d = p.distribution;
+    if (p.path == override_path) {
+      values[p.path] = override_value;
+      continue;
+    }
+    core::Pcg32 rng(spec.seed, index, path_key(p.path), 0x64617461u);
+    auto uniform_open = [&rng] { return (rng.next_uint() + 0.5) * 0x1.0p-32; };
+    std::vector<double> v;
+    switch (d.kind) {
+      case Distribution::Kind::uniform:
+        for (std::size_t i = 0; i < d.low.size(); ++i) v.push_back(d.low[i] + (d.high[i] - d.low[i]) * rng.next_double());
+        values[p.path] = as_json(v, d.vector);
+        break;
+      case Distribution::Kind::normal:
+        for (std::size_t i = 0; i < d.mean.size(); ++i)
+          v.push_back(d.mean[i] + d.sigma[i] * sensor::normal_quantile(uniform_open()));
+        values[p.path] = as_json(v, d.vector);
+        break;
+      case Distribution::Kind::truncated_normal:
+        for (std::size_t i = 0; i < d.mean.size(); ++i) {
+          // Inverse CDF restricted to [low, high]: Phi^-1(Phi(a) + u (Phi(b) - Phi(a))).
+          const double a = normal_cdf((d.low[i] - d.mean[i]) / d.sigma[i]);
+          const double b = normal_cdf((d.high[i] - d.mean[i]) / d.sigma[i]);
+          const double x = d.mean[i] + d.sigma[i] * sensor::normal_quantile(a + uniform_open() * (b - a));
+          v.push_back(std::clamp(x, d.low[i], d.high[i]));
+        }
+        values[p.path] = as_json(v, d.vector);
+        break;
+      case Distribution::Kind::choice: {
+        const double u = rng.next_double();
+        std::size_t k = 0;
+        if (d.weights.empty()) {
+          k = std::min(d.values.size() - 1, static_cast<std::size_t>(u * static_cast<double>(d.values.size())));
+        } else {
+          double cumulative = 0.0;
+          for (k = 0; k + 1 < d.values.size(); ++k) {
+            cumulative += d.weights[k];
+            if (u < cumulative) break;
+          }
+        }
+        values[p.path] = d.values[k];
+        break;
+      }
+      case Distribution::Kind::grid:
+        values[p.path] = d.values[grid_choice[p.path]];
+        break;
+      case Distribution::Kind::list:
+        values[p.path] = d.values[static_cast<std::size_t>(index % d.values.size())];
+        break;
+      case Distribution::Kind::relative: {
+        const Json* other = values.contains(d.relative_to) ? &values[d.relative_to] : find_path(base, d.relative_to);
+        std::vector<double> o, off;
+        bool vo = false, voff = false;
+        if (!other || !numbers_of(*other, o, vo) || !numbers_of(d.offset, off, voff) || vo != voff ||
+            o.size() != off.size())
+          throw core::ValidationError({"parameters." + p.path + ".relative_to = \"" + d.relative_to +
+                                       "\": its value (" + (other ? scene::show(*other) : std::string("absent")) +
+                                       ") and the offset (" + scene::show(d.offset) +
+                                       ") must be numbers, or arrays of numbers of one length"});
+        for (std::size_t i = 0; i < o.size(); ++i) v.push_back(o[i] + off[i]);
+        values[p.path] = as_json(v, vo);
+        break;
+      }
+    }
+  }
+  return values;
+}
+
+Json apply_values(const Json& base, const Json& values) {
+  Json document = base;
+  for (const auto& [path, v] : values.items()) scene::set_json_path(document, path, v, "parameters." + path);
+  return document;
+}
+
+std::vector<std::string> prefixed(const std::string& prefix, const core::ValidationError& e) {
+  std::vector<std::string> out;
+  for (const auto& m : e.messages()) out.push_back(prefix + m);
+  return out;
+}
+
+fs::path scene_directory(const DatasetSpec& spec) {
+  return spec.scene_file.parent_path().empty() ? fs::path(".") : spec.scene_file.parent_path();
+}
+
+}  // namespace
+
+Json sample_parameters(const DatasetSpec& spec, const Json& base_scene, std::uint64_t index) {
+  return evaluate(spec, base_scene, index);
+}
+
+Json sample_scene_document(const DatasetSpec& spec, const Json& base_scene, std::uint64_t index) {
+  return apply_values(base_scene, evaluate(spec, base_scene, index));
+}
+
+DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) {
+  scene::Problems problems;
+  scene::ObjectReader root(&document, "", problems);
+  DatasetSpec spec;
+  spec.document = document;
+  const auto schema = root.optional_string("schema");
+  if (!schema || *schema != dataset_schema)
+    problems.add(root.path_of("schema") + ": must be \"" + std::string(dataset_schema) + "\"");
+  if (const auto scene_file = root.optional_string("scene")) spec.scene_file = base_directory / *scene_file;
+  else problems.add(root.path_of("scene") + ": required (the base scene file, relative to this file)");
+  spec.count = static_cast<std::uint64_t>(root.integer("count", 1, 1, 100000000));
+  spec.seed = static_cast<std::uint64_t>(root.integer("seed", 0, 0, 2147483647));
+  std::optional<std::vector<std::string>> files;
+  if (const Json* f = root.get("files")) {
+    files.emplace();
+    if (!f->is_array() || f->empty()) {
+      problems.add("files = " + scene::show(*f) + ": must be a non-empty array of image, image16, radiance, labels, truth, sensor");
+    } else {
+      for (const auto& e : *f) {
+        if (!e.is_string() || std::find(file_kinds.begin(), file_kinds.end(), e.get<std::string>()) == file_kinds.end()) {
+          problems.add("files: " + scene::show(e) + " is not one of image, image16, radiance, labels, truth, sensor");
+        } else if (std::find(files->begin(), files->end(), e.get<std::string>()) != files->end()) {
+          problems.add("files: " + scene::show(e) + " appears twice");
+        } else {
+          files->push_back(e.get<std::string>());
+        }
+      }
+    }
+  }
+  std::vector<DatasetParameter> parameters;
+  if (const Json* p = root.get("parameters")) {
+    if (!p->is_object()) {
+      problems.add("parameters = " + scene::show(*p) + ": must be an object of scene paths to distributions");
+    } else {
+      for (const auto& [path, value] : p->items()) {
+        if (path == "render.image_index") {
+          problems.add("parameters.render.image_index: the dataset sets it to the sample's index itself");
+          continue;
+        }
+        parameters.push_back({path, parse_distribution(value, "parameters." + path, problems)});
+      }
+    }
+  }
+  root.finish();
+  problems.throw_if_any();
+  // Ties first: each parameter after the one it is tied to; a cycle is refused.
+  std::map<std::string, const DatasetParameter*> by_path;
+  for (const auto& p : parameters) by_path[p.path] = &p;
+  std::set<std::string> done, visiting;
+  std::function<void(const DatasetParameter&)> visit = [&](const DatasetParameter& p) {
+    if (done.count(p.path)) return;
+    if (visiting.count(p.path))
+      throw core::ValidationError({"parameters." + p.path + ".relative_to: the ties form a cycle"});
+    visiting.insert(p.path);
+    if (p.distribution.kind == Distribution::Kind::relative) {
+      const auto it = by_path.find(p.distribution.relative_to);
+      if (it != by_path.end()) visit(*it->second);
+    }
+    visiting.erase(p.path);
+    done.insert(p.path);
+    spec.parameters.push_back(p);
+  };
+  for (const auto& p : parameters) visit(p);
+
+  // The base scene, sample 0 and every parameter at its extremes must be valid scenes; a
+  // tie to a field needs the field in the parameters or in the base scene.
+  const Json base = scene::read_json_file(spec.scene_file);
+  for (const auto& p : spec.parameters)
+    if (p.distribution.kind == Distribution::Kind::relative && !by_path.count(p.distribution.relative_to) &&
+        !find_path(base, p.distribution.relative_to))
+      problems.add("parameters." + p.path + ".relative_to = \"" + p.distribution.relative_to +
+                   "\": neither a parameter nor a field given in the base scene " + spec.scene_file.string());
+  problems.throw_if_any();
+  const fs::path directory = scene_directory(spec);
+  auto check = [&](const Json& values, const std::string& prefix, bool build) {
+    try {
+      auto d = scene::parse_scene(apply_values(base, values), directory);
+      if (build) {
+        const auto s = scene::build_scene(d);
+        (void)s;
+        validate_motion(d);
+      }
+      return d;
+    } catch (const core::ValidationError& e) {
+      for (const auto& m : prefixed(prefix, e)) problems.add(m);
+    }
+    return scene::SceneDescription{};
+  };
+  // Each parameter at its extremes first (a value out of the field's range is named there),
+  // then sample 0 built (when they are valid, so that its problems are not repeated).
+  for (const auto& p : spec.parameters) {
+    const Distribution& d = p.distribution;
+    std::vector<std::pair<std::string, Json>> extremes;
+    if (d.kind == Distribution::Kind::uniform || d.kind == Distribution::Kind::truncated_normal) {
+      extremes.emplace_back("low", as_json(d.low, d.vector));
+      extremes.emplace_back("high", as_json(d.high, d.vector));
+    } else if (d.kind == Distribution::Kind::choice || d.kind == Distribution::Kind::grid ||
+               d.kind == Distribution::Kind::list) {
+      for (std::size_t k = 0; k < d.values.size(); ++k) extremes.emplace_back("value " + std::to_string(k), d.values[k]);
+    }
+    for (const auto& [name, value] : extremes)
+      check(evaluate(spec, base, 0, p.path, value), "parameters." + p.path + " at its " + name + " (" + scene::show(value) + "): ",
+            false);
+  }
+  scene::SceneDescription first;
+  if (problems.empty()) first = check(evaluate(spec, base, 0), "sample 0: ", true);
+  problems.throw_if_any();
+  spec.files = files.value_or(std::vector<std::string>{"image", "labels", "truth"});
+  if (!files && first.sensor) spec.files.push_back("sensor");
+  if (std::find(spec.files.begin(), spec.files.end(), "sensor") != spec.files.end() && !first.sensor)
+    throw core::ValidationError({"files: \"sensor\" needs a sensor section in the scene (" + spec.scene_file.string() + ")"});
+  return spec;
+}
+
+DatasetSpec load_dataset_file(const fs::path& path) {
+  return parse_dataset(scene::read_json_file(path), path.parent_path().empty() ? fs::path(".") : path.parent_path());
+}
+
+Shard parse_shard(const std::string& text) {
+  const std::size_t slash = text.find('/');
+  auto refuse = [&] {
+    throw core::ValidationError({"--shard " + text + ": must be K/N with 0 <= K < N (e.g. 0/4 ... 3/4)"});
+  };
+  if (slash == std::string::npos || slash == 0 || slash + 1 == text.size()) refuse();
+  const std::string k = text.substr(0, slash), n = text.substr(slash + 1);
+  if (k.find_first_not_of("0123456789") != std::string::npos || n.find_first_not_of("0123456789") != std::string::npos ||
+      k.size() > 9 || n.size() > 9)
+    refuse();
+  Shard s{std::stoull(k), std::stoull(n)};
+  if (s.count == 0 || s.index >= s.count) refuse();
+  return s;
+}
+
+namespace {
+
+/// dataset.json: what identifies the dataset (its spec and base scene as read, the version).
+Json identity_of(const DatasetSpec& spec, const Json& base) {
+  return {{"schema", dataset_output_schema},
+          {"eyeray_version", EYERAY_VERSION},
+          {"spec", spec.document},
+          {"scene", base},
+          {"count", spec.count},
+          {"seed", spec.seed},
+          {"files", spec.files}};
+}
+
+/// Creates the directory with its dataset.json, or checks that it holds the same dataset.
+void claim_directory(const fs::path& dir, const Json& identity) {
+  const fs::path file = dir / "dataset.json";
+  if (fs::exists(file)) {
+    const Json existing = scene::read_json_file(file);
+    if (existing != identity) {
+      const Json diff = Json::diff(existing, identity);
+      const std::string where = diff.empty() ? std::string("?") : diff.front().value("path", std::string("?"));
+      throw core::ValidationError({dir.string() + ": holds another dataset (its dataset.json differs at " + where +
+                                   "); use a new directory, or the spec it was made with"});
+    }
+    return;
+  }
+  fs::create_directories(dir);
+  io::write_text_atomically(file, identity.dump(2) + "\n");
+}
+
+fs::path record_path(const fs::path& dir, std::uint64_t index, std::uint64_t count) {
+  return dir / "records" / (index_name(index, count) + ".json");
+}
+
+/// Removes the temporary files a killed run left for the given indices (only those: another
+/// shard may be writing its own in the same directory).
+void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds, const Shard& shard, std::uint64_t count) {
+  std::vector<std::string> subdirectories{"records"};
+  for (const auto& k : kinds) subdirectories.push_back(directory_of(k));
+  for (const auto& sub : subdirectories) {
+    const fs::path d = dir / sub;
+    if (!fs::is_directory(d)) continue;
+    for (const auto& entry : fs::directory_iterator(d)) {
+      const std::string name = entry.path().filename().string();
+      // io::write_*_atomically's temporaries: ".<name>.tmp.<pid>...".
+      if (name.size() < 2 || name[0] != '.' || name.find(".tmp.") == std::string::npos) continue;
+      const std::string digits = name.substr(1, name.find('.', 1) - 1);
+      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+      const std::uint64_t index = std::stoull(digits);
+      if (index < count && index % shard.count == shard.index) fs::remove(entry.path());
+    }
+  }
+}
+
+Json ellipse_summary(const std::optional<truth::EllipseFit>& fit) {
+  if (!fit) return nullptr;
+  const auto& e = fit->ellipse;
+  return {{"centre_px", {e.centre.x(), e.centre.y()}}, {"semi_axes_px", {e.semi_major, e.semi_minor}}, {"angle_deg", e.angle_deg}};
+}
+
+/// Renders sample `index` and writes its files, then its record.
+void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& dir, std::uint64_t index) {
+  const Json values = evaluate(spec, base, index);
+  const std::string name = index_name(index, spec.count);
+  scene::SceneDescription d;
+  try {
+    d = scene::parse_scene(apply_values(base, values), scene_directory(spec));
+  } catch (const core::ValidationError& e) {
+    throw core::ValidationError(prefixed("sample " + std::to_string(index) + ": ", e));
+  }
+  d.render.image_index = index;
+  std::optional<scene::Scene> built;
+  std::optional<SceneRenderer> renderer;
+  try {
+    built.emplace(scene::build_scene(d));
+    renderer.emplace(d, *built);
+  } catch (const core::ValidationError& e) {
+    throw core::ValidationError(prefixed("sample " + std::to_string(index) + ": ", e));
+  }
+  const scene::Scene& truth_scene = renderer->truth_scene();
+  const truth::GroundTruth truth = scene::scene_ground_truth(truth_scene);
+  std::optional<truth::GroundTruth> second;
+  if (truth_scene.second_eye) second = scene::scene_ground_truth(truth_scene, 1);
+  const int width = truth_scene.camera.intrinsics().width_px, height = truth_scene.camera.intrinsics().height_px;
+  auto path_of = [&](const std::string& kind) { return dir / directory_of(kind) / (name + extension_of(kind)); };
+  auto wants = [&](const std::string& kind) {
+    return std::find(spec.files.begin(), spec.files.end(), kind) != spec.files.end();
+  };
+  Json files = Json::object();
+  for (const auto& kind : spec.files) files[kind] = directory_of(kind) + "/" + name + extension_of(kind);
+  if (wants("truth")) {
+    Json document = io::truth_to_json(truth_scene, d.eye_preset, truth, second ? &*second : nullptr);
+    if (renderer->motion()) document["motion"] = motion_truth_document(*renderer->motion(), truth_scene);
+    io::write_text_atomically(path_of("truth"), document.dump(2) + "\n");
+  }
+  const std::vector<float> radiance = renderer->render();
+  if (wants("radiance")) io::write_exr(path_of("radiance"), width, height, {{"Y", radiance}});
+  if (wants("image")) io::write_png_gray(path_of("image"), width, height, 8, quantise(radiance, truth_scene.white_radiance, 8));
+  if (wants("image16"))
+    io::write_png_gray(path_of("image16"), width, height, 16, quantise(radiance, truth_scene.white_radiance, 16));
+  if (wants("sensor")) {
+    if (!d.sensor) throw core::ValidationError({"sample " + std::to_string(index) + ": files has \"sensor\", the scene no sensor"});
+    write_sensor_frame(*d.sensor, truth_scene.camera, radiance, index, path_of("sensor"));
+  }
+  if (wants("labels")) {
+    std::optional<render::RayTracer> still;
+    if (renderer->motion()) still.emplace(scene::scene_eyes(truth_scene), truth_scene.leds, truth_scene.face);
+    const render::CoverageImage coverage =
+        render::render_coverage(truth_scene.camera, still ? *still : renderer->tracer(),
+                                truth_scene.eye.geometry().cornea_refractive_index, {},
+                                truth_scene.render.coverage_samples_per_axis);
+    io::write_png_gray(path_of("labels"), width, height, 8, std::vector<std::uint16_t>(coverage.label.begin(), coverage.label.end()));
+  }
+  // The record: what a manifest line holds.
+  Json glints = Json::array();
+  for (const auto& g : truth.glints)
+    glints.push_back(g.visible && g.p_img ? Json::array({g.p_img->x(), g.p_img->y()}) : Json(nullptr));
+  Json summary = {{"pupil_ellipse", ellipse_summary(truth.pupil.ellipse)},
+                  {"pupil_visible_fraction", truth.pupil_area.visible_fraction},
+                  {"gaze_deg", {truth_scene.eye.horizontal_deg(), truth_scene.eye.vertical_deg()}},
+                  {"glints_px", glints},
+                  {"eyelid_openness", truth.eyelids ? Json::array({truth.eyelids->upper_openness, truth.eyelids->lower_openness})
+                                                    : Json(nullptr)}};
+  const Json record = {{"index", index}, {"parameters", values}, {"files", files}, {"truth", summary}};
+  io::write_text_atomically(record_path(dir, index, spec.count), record.dump() + "\n");
+}
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Writes manifest.jsonl when every sample has its record; returns how many are missing.
+std::uint64_t write_manifest_if_complete(const fs::path& dir, std::uint64_t count) {
+  std::uint64_t missing = 0;
+  for (std::uint64_t i = 0; i < count; ++i) missing += !fs::exists(record_path(dir, i, count));
+  if (missing > 0) return missing;
+  io::write_file_atomically(dir / "manifest.jsonl", [&](std::ostream& out) {
+    for (std::uint64_t i = 0; i < count; ++i) out << read_bytes(record_path(dir, i, count));
+  });
+  return 0;
+}
+
+}  // namespace
+
+DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Json base = scene::read_json_file(spec.scene_file);
+  const fs::path& dir = options.output_directory;
+  claim_directory(dir, identity_of(spec, base));
+  remove_leftovers(dir, spec.files, options.shard, spec.count);
+  DatasetReport report;
+  std::vector<std::uint64_t> todo;
+  for (std::uint64_t i = options.shard.index; i < spec.count; i += options.shard.count) {
+    if (fs::exists(record_path(dir, i, spec.count))) ++report.already_complete;
+    else todo.push_back(i);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  DatasetProgress progress{0, todo.size(), 0.0};
+  if (options.progress) options.progress(progress);
+  for (const std::uint64_t i : todo) {
+    render_sample(spec, base, dir, i);
+    ++report.rendered;
+    progress.done = report.rendered;
+    progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (options.progress) options.progress(progress);
+  }
+  report.missing = write_manifest_if_complete(dir, spec.count);
+  report.manifest_written = report.missing == 0;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return report;
+}
+
+std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path& output) {
+  if (inputs.empty()) throw core::ValidationError({"dataset merge: give the directories to merge"});
+  const Json identity = scene::read_json_file(inputs.front() / "dataset.json");
+  for (const auto& in : inputs) {
+    if (!fs::exists(in / "dataset.json"))
+      throw core::ValidationError({in.string() + ": not a dataset directory (no dataset.json)"});
+    if (scene::read_json_file(in / "dataset.json") != identity)
+      throw core::ValidationError({in.string() + ": holds another dataset than " + inputs.front().string() +
+                                   " (their dataset.json differ)"});
+  }
+  claim_directory(output, identity);
+  const std::uint64_t count = identity.at("count").get<std::uint64_t>();
+  for (std::uint64_t i = 0; i < count; ++i) {
+    std::vector<fs::path> holders;
+    for (const auto& in : inputs)
+      if (fs::exists(record_path(in, i, count))) holders.push_back(in);
+    if (holders.empty()) continue;
+    const Json record = Json::parse(read_bytes(record_path(holders.front(), i, count)));
+    std::vector<std::string> relative{fs::path("records") / record_path(holders.front(), i, count).filename()};
+    // The record's own files, then the record itself (last: the mark of a complete sample).
+    std::vector<std::string> names;
+    for (const auto& [kind, file] : record.at("files").items()) names.push_back(file.get<std::string>());
+    names.push_back(relative.front());
+    for (const auto& name : names) {
+      const std::string bytes = read_bytes(holders.front() / name);
+      for (std::size_t h = 1; h < holders.size(); ++h)
+        if (read_bytes(holders[h] / name) != bytes)
+          throw core::ValidationError({"dataset merge: " + name + " differs between " + holders.front().string() +
+                                       " and " + holders[h].string()});
+      if (fs::weakly_canonical(holders.front() / name) == fs::weakly_canonical(output / name)) continue;
+      io::write_text_atomically(output / name, bytes);
+    }
+  }
+  return write_manifest_if_complete(output, count);
+}
+
+}  // namespace eyeray::pipeline
