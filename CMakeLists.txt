@@ -45,6 +45,7 @@ add_library(eyeray
   src/scene/motion.cpp
   src/io/atomic_file.cpp
   src/io/truth_json.cpp
+  src/io/etsimul.cpp
   src/io/png.cpp
   src/io/exr.cpp
   src/io/mesh_file.cpp

@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libbenchmark-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-calib3d-dev
   libassimp-dev
+  parallel
 )
 missing=()
 for p in "${packages[@]}"; do

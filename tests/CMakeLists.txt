@@ -47,3 +47,9 @@ eyeray_test(test_sensor)
 eyeray_test(test_render_job)
 eyeray_test(test_motion)
 eyeray_test(test_dataset)
+eyeray_test(test_etsimul)
+
+# The cluster recipe: examples/datasets/parallel-hosts.sh with 3 GNU parallel workers, into one
+# shared directory and into three merged, against one run (docs/datasets.md).
+add_test(NAME DatasetParallel.ThreeWorkersMatchOneRun
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_parallel.sh $<TARGET_FILE:eyeray_cli> ${PROJECT_SOURCE_DIR})

@@ -896,3 +896,29 @@ TEST(CliDataset, ABadSpecIsRefusedAndNothingIsWritten) {
   EXPECT_EQ(shard.exit_code, 2);
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
+
+// ---- export -------------------------------------------------------------------------------
+
+// `eyeray export etsimul`: the script is written (atomically), with the face left out and said
+// so; a camera et_simul cannot hold is refused and nothing is written.
+TEST(CliExport, EtSimulScriptIsWrittenOrRefused) {
+  TempDir dir;
+  const CliResult r = run("export etsimul " + quote((kSource / "examples" / "boehme2008.json").string()) + " -o " +
+                          quote((dir / "scene.m").string()));
+  ASSERT_EQ(r.exit_code, 0) << describe(r);
+  const std::string script = read_text(dir / "scene.m");
+  EXPECT_TRUE(contains(script, "e = eye_make(")) << script.substr(0, 400);
+  EXPECT_TRUE(contains(script, "camimg_e = camera_take_image(c, e, lights);"));
+  EXPECT_FALSE(contains(script, "not exported"));
+  const CliResult face = run("export etsimul " + quote((kSource / "examples" / "near-eye-face.json").string()) +
+                             " --set 'camera.distortion=[0,0,0,0,0]' -o " + quote((dir / "face.m").string()));
+  ASSERT_EQ(face.exit_code, 0) << describe(face);
+  EXPECT_TRUE(contains(read_text(dir / "face.m"), "The scene's eyelids and face are not exported"));
+  EXPECT_TRUE(contains(face.err, "note: et_simul has no eyelids or face"));
+  const CliResult refused = run("export etsimul " + quote((kSource / "examples" / "near-eye.json").string()) + " -o " +
+                                quote((dir / "near.m").string()));
+  EXPECT_EQ(refused.exit_code, 2) << describe(refused);
+  EXPECT_TRUE(contains(refused.err, "camera.distortion")) << describe(refused);
+  EXPECT_FALSE(fs::exists(dir / "near.m"));
+  EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"face.m", "scene.m"}));
+}

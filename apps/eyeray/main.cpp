@@ -14,6 +14,7 @@
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/atomic_file.hpp"
+#include "eyeray/io/etsimul.hpp"
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/dataset.hpp"
@@ -127,6 +128,15 @@ int main(int argc, char** argv) {
   auto* merge_cmd = dataset_cmd->add_subcommand("merge", "gather the shards of one dataset from several directories");
   merge_cmd->add_option("inputs", merge_inputs, "dataset directories")->required();
   merge_cmd->add_option("-o,--output", merge_output, "the merged directory")->required();
+
+  auto* export_cmd = app.add_subcommand("export", "write a scene for another tool");
+  export_cmd->require_subcommand(1);
+  std::string export_output;
+  auto* etsimul_cmd = export_cmd->add_subcommand(
+      "etsimul", "a MATLAB/Octave script building the scene in et_simul (Boehme et al. 2008), docs/etsimul.md");
+  etsimul_cmd->add_option("scene", scene_file, "scene file (JSON)")->required();
+  etsimul_cmd->add_option("-o,--output", export_output, "the .m script to write")->required();
+  etsimul_cmd->add_option("--set", overrides, set_help);
 
   CLI11_PARSE(app, argc, argv);
 
@@ -261,6 +271,13 @@ int main(int argc, char** argv) {
       return 0;
     }
     const auto scene = eyeray::scene::build_scene(description);
+    if (etsimul_cmd->parsed()) {
+      eyeray::io::write_text_atomically(export_output, eyeray::io::etsimul::script(scene, scene_file));
+      if (!scene.face.meshes.empty() || !scene.face.hairs.empty())
+        std::cerr << "eyeray: note: et_simul has no eyelids or face; " << export_output << " holds the bare eye\n";
+      std::cerr << "eyeray: wrote " << export_output << "\n";
+      return 0;
+    }
     if (validate_cmd->parsed()) {
       eyeray::pipeline::validate_motion(description);  // every key of a motion, and its whole span
       std::cout << scene_file << ": valid\n";
