@@ -11,6 +11,7 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-calib3d-dev
   libassimp-dev
   parallel
+  slurm-wlm munge
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -53,3 +53,8 @@ eyeray_test(test_etsimul)
 # shared directory and into three merged, against one run (docs/datasets.md).
 add_test(NAME DatasetParallel.ThreeWorkersMatchOneRun
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_parallel.sh $<TARGET_FILE:eyeray_cli> ${PROJECT_SOURCE_DIR})
+# And on a real Slurm: a single-node cluster started by the test, a 3-task job array of
+# examples/datasets/slurm-array.sh, against one run.
+add_test(NAME DatasetSlurm.JobArrayMatchesOneRun
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_slurm.sh $<TARGET_FILE:eyeray_cli> ${PROJECT_SOURCE_DIR})
+set_tests_properties(DatasetSlurm.JobArrayMatchesOneRun PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)

@@ -3,7 +3,7 @@
 # (docs/datasets.md#a-slurm-job-array). Submit from the eyeray checkout:
 #   jobid=$(sbatch --parsable --array=0-15 examples/datasets/slurm-array.sh)
 #   sbatch --dependency=afterok:$jobid --wrap "./build/eyeray dataset $SPEC -o $OUT"   # writes the manifest
-# SPEC and OUT may be set in the environment (sbatch --export=ALL,SPEC=...,OUT=...).
+# SPEC, OUT and EYERAY (the program) may be set in the environment (sbatch --export=ALL,SPEC=...).
 #SBATCH --job-name=eyeray-dataset
 #SBATCH --cpus-per-task=4
 #SBATCH --mem=2G
@@ -15,5 +15,5 @@ OUT=${OUT:-datasets/near-eye-gaze}
 : "${SLURM_ARRAY_TASK_ID:?submit with sbatch --array=0-(N-1)}"
 # The shard count is the array's size; the array must run from 0 to N - 1.
 SHARDS=${SLURM_ARRAY_TASK_COUNT:?}
-exec ./build/eyeray dataset "$SPEC" -o "$OUT" --shard "${SLURM_ARRAY_TASK_ID}/${SHARDS}" \
+exec "${EYERAY:-./build/eyeray}" dataset "$SPEC" -o "$OUT" --shard "${SLURM_ARRAY_TASK_ID}/${SHARDS}" \
   --threads "${SLURM_CPUS_PER_TASK:-1}"
