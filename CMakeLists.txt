@@ -11,6 +11,7 @@ endif()
 
 option(EYERAY_BUILD_TESTS "Build the tests" ON)
 option(EYERAY_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(EYERAY_BUILD_PYTHON "Build the Python library (import eyeray; pybind11, Debian's python3)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -67,6 +68,8 @@ add_library(eyeray
 target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(eyeray PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PNG::PNG embree TBB::tbb OpenEXR::OpenEXR assimp::assimp)
 target_compile_definitions(eyeray PUBLIC EYERAY_VERSION="${PROJECT_VERSION}")
+# Position-independent, so that the Python extension can link it.
+set_target_properties(eyeray PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---- the command-line program -------------------------------------------------------------
 add_executable(eyeray_cli apps/eyeray/main.cpp)
@@ -80,4 +83,7 @@ if(EYERAY_BUILD_TESTS)
 endif()
 if(EYERAY_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(EYERAY_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()

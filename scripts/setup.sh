@@ -12,6 +12,7 @@ packages=(
   libassimp-dev
   parallel
   slurm-wlm munge
+  python3 python3-dev python3-numpy python3-pytest pybind11-dev
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -920,5 +920,16 @@ TEST(CliExport, EtSimulScriptIsWrittenOrRefused) {
   EXPECT_EQ(refused.exit_code, 2) << describe(refused);
   EXPECT_TRUE(contains(refused.err, "camera.distortion")) << describe(refused);
   EXPECT_FALSE(fs::exists(dir / "near.m"));
-  EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"face.m", "scene.m"}));
+  // A scene in motion: the still scene at its mid-point, as eyeray's truth has it.
+  const CliResult moving = run("export etsimul " + quote((kSource / "examples" / "saccade-blur.json").string()) +
+                               " --set 'camera.distortion=[0,0,0,0,0]' -o " + quote((dir / "moving.m").string()));
+  ASSERT_EQ(moving.exit_code, 0) << describe(moving);
+  EXPECT_TRUE(contains(moving.err, "exporting the still scene at the frame's mid-point, t = 4 ms")) << moving.err;
+  const CliResult truth = run("truth " + quote((kSource / "examples" / "saccade-blur.json").string()) +
+                              " --set 'camera.distortion=[0,0,0,0,0]'");
+  const auto h = json::parse(truth.out)["eye"]["horizontal_deg"].get<double>();
+  char fick[64];
+  std::snprintf(fick, sizeof fick, "Fick angles %.17g,", h);
+  EXPECT_TRUE(contains(read_text(dir / "moving.m"), fick)) << fick;
+  EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"face.m", "moving.m", "scene.m"}));
 }

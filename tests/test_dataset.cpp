@@ -297,4 +297,73 @@ TEST(DatasetRun, WholeShardedMergedAndResumedAreTheSameBytes) {
   EXPECT_THROW(pipeline::merge_datasets({dir / "whole", dir / "eight"}, dir / "mixed"), eyeray::core::ValidationError);
 }
 
+TEST(DatasetSampling, FarTailsAndTiesToElements) {
+  TempDir dir;
+  const Json base = Json::parse(kScene);
+  // A truncated normal far in the upper tail (found in review: Phi rounded to 1 there and
+  // gave NaN): every draw finite and inside, with the mean of the truncated normal,
+  // E[X | X > a] = phi(a) / Q(a) for the standard normal, within 4 standard errors.
+  const auto tail = spec_of(dir, R"("eye.gaze.horizontal_deg": {"truncated_normal": {"mean": 0, "sigma": 1, "low": 5.2, "high": 50}},
+      "camera.position_mm": {"uniform": [[6, -26, 34], [10, -22, 38]]},
+      "leds.0.position_mm.0": {"relative_to": "camera.position_mm.0", "offset": -20},
+      "leds.0.radius_mm": {"relative_to": "camera.position_mm.2", "offset": -33.5})",
+                            20000);
+  double sum = 0.0, sum2 = 0.0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const Json v = pipeline::sample_parameters(tail, base, static_cast<std::uint64_t>(i));
+    const double x = v["eye.gaze.horizontal_deg"].is_number() ? v["eye.gaze.horizontal_deg"].get<double>() : NAN;
+    ASSERT_TRUE(std::isfinite(x)) << i;
+    ASSERT_GE(x, 5.2);
+    ASSERT_LE(x, 50.0);
+    sum += x;
+    sum2 += x * x;
+    // Ties to an element of a drawn field read the drawn value (found in review: the base's).
+    EXPECT_DOUBLE_EQ(v["leds.0.position_mm.0"].get<double>(), v["camera.position_mm"][0].get<double>() - 20.0);
+    EXPECT_DOUBLE_EQ(v["leds.0.radius_mm"].get<double>(), v["camera.position_mm"][2].get<double>() - 33.5);
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  const double a = 5.2, q = 0.5 * std::erfc(a / std::sqrt(2.0)), phi = std::exp(-0.5 * a * a) / std::sqrt(2.0 * M_PI);
+  EXPECT_NEAR(mean, phi / q, 4.0 * sd / std::sqrt(n));
+  // Grids beyond counting are refused, not divided by zero.
+  std::string grids;
+  for (int k = 0; k < 64; ++k) grids += std::string(k ? ", " : "") + "\"a" + std::to_string(k) + "\": {\"grid\": [0, 1]}";
+  EXPECT_TRUE(mentions(refusal(dir, grids), "combinations; at most 1e18"));
+}
+
+TEST(DatasetRun, ARecordWithoutItsFilesIsRedoneAndNotMerged) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 5);
+  pipeline::DatasetOptions whole;
+  whole.output_directory = dir / "whole";
+  pipeline::run_dataset(spec, whole);
+  const auto reference = contents(dir / "whole");
+  // Shards into two directories; one loses an image (its record stays), one a truth file is
+  // altered: merging takes neither sample, and reports them missing.
+  for (std::uint64_t k = 0; k < 2; ++k) {
+    pipeline::DatasetOptions shard;
+    shard.output_directory = dir / ("part" + std::to_string(k));
+    shard.shard = {k, 2};
+    pipeline::run_dataset(spec, shard);
+  }
+  fs::remove(dir / "part0" / "images" / "000002.png");
+  write_text(dir / "part1" / "truth" / "000003.json", "{}");
+  EXPECT_EQ(pipeline::merge_datasets({dir / "part0", dir / "part1"}, dir / "merged"), 2u);
+  EXPECT_FALSE(fs::exists(dir / "merged" / "manifest.jsonl"));
+  // Resuming each shard redoes exactly those samples; then the merge is the single run.
+  for (std::uint64_t k = 0; k < 2; ++k) {
+    pipeline::DatasetOptions shard;
+    shard.output_directory = dir / ("part" + std::to_string(k));
+    shard.shard = {k, 2};
+    EXPECT_EQ(pipeline::run_dataset(spec, shard).rendered, 1u) << k;
+  }
+  EXPECT_EQ(pipeline::merge_datasets({dir / "part0", dir / "part1"}, dir / "merged"), 0u);
+  EXPECT_EQ(contents(dir / "merged"), reference);
+  // A temporary manifest left by a kill while it was written goes once the manifest stands.
+  write_text(dir / "whole" / ".manifest.jsonl.tmp.123.4.5", "partial");
+  fs::remove(dir / "whole" / "manifest.jsonl");
+  EXPECT_TRUE(pipeline::run_dataset(spec, whole).manifest_written);
+  EXPECT_EQ(contents(dir / "whole"), reference);
+}
+
 }  // namespace

@@ -114,6 +114,23 @@ TEST(EtSimul, TheScriptsFramesReprojectOntoEyeraysPixels) {
   }
 }
 
+TEST(EtSimul, TheRestPositionIsThePrimaryPositionInTheHead) {
+  // A turned head, the eye turned in it: rest_pos maps et_simul's eye axes onto the head's
+  // (its -z onto the head's forward), e.trans onto the eye's actual ones.
+  const auto s = make_scene(R"({"camera": {"position_mm": [0, 0, 600], "resolution_px": [640, 480], "fx_px": 2000},
+      "eye": {"gaze": {"horizontal_deg": 12, "vertical_deg": -6}}, "head": {"rotation_deg": [5, 20, -3]}})");
+  const std::string script = etsimul::script(s, "x");
+  const auto rest = numbers_of(script, "e.rest_pos");
+  ASSERT_EQ(rest.size(), 9u);
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = rest[i];
+  EXPECT_LT((r * Vec3(0, 0, -1) - s.eye.rotation_world_from_head().col(2)).norm(), 1e-15);
+  EXPECT_LT((r * Vec3(0, 1, 0) - s.eye.rotation_world_from_head().col(1)).norm(), 1e-15);
+  const Eigen::Matrix4d e_trans = matrix_of(script, "e.trans");
+  EXPECT_LT((Vec3((e_trans * Eigen::Vector4d(0, 0, -1, 0)).head<3>()) - s.eye.optical_axis_world()).norm(), 1e-15);
+  EXPECT_GT((r * Vec3(0, 0, -1) - s.eye.optical_axis_world()).norm(), 0.1);
+}
+
 TEST(EtSimul, CamerasEtSimulCannotHoldAreRefused) {
   const auto distorted = make_scene(R"({"camera": {"position_mm": [0, 0, 60], "fx_px": 900, "distortion": [-0.1, 0, 0, 0, 0]}})");
   const auto anisotropic = make_scene(R"({"camera": {"position_mm": [0, 0, 60], "fx_px": 900, "fy_px": 910}})");

@@ -272,7 +272,16 @@ int main(int argc, char** argv) {
     }
     const auto scene = eyeray::scene::build_scene(description);
     if (etsimul_cmd->parsed()) {
-      eyeray::io::write_text_atomically(export_output, eyeray::io::etsimul::script(scene, scene_file));
+      // A scene in motion: et_simul has no motion; the still scene at the frame's mid-point,
+      // the moment eyeray's truth describes.
+      std::optional<eyeray::scene::Scene> mid;
+      if (description.motion) {
+        const eyeray::scene::SceneMotion motion(description);
+        mid.emplace(eyeray::pipeline::build_scene_at(motion, motion.frame_mid_ms()));
+        std::cerr << "eyeray: note: et_simul has no motion; exporting the still scene at the frame's mid-point, t = "
+                  << motion.frame_mid_ms() << " ms\n";
+      }
+      eyeray::io::write_text_atomically(export_output, eyeray::io::etsimul::script(mid ? *mid : scene, scene_file));
       if (!scene.face.meshes.empty() || !scene.face.hairs.empty())
         std::cerr << "eyeray: note: et_simul has no eyelids or face; " << export_output << " holds the bare eye\n";
       std::cerr << "eyeray: wrote " << export_output << "\n";

@@ -13,7 +13,13 @@ set -euo pipefail
 SPEC=${SPEC:-examples/datasets/near-eye-gaze.json}
 OUT=${OUT:-datasets/near-eye-gaze}
 : "${SLURM_ARRAY_TASK_ID:?submit with sbatch --array=0-(N-1)}"
-# The shard count is the array's size; the array must run from 0 to N - 1.
-SHARDS=${SLURM_ARRAY_TASK_COUNT:?}
+# The shard count: SHARDS, or the array's size (the array running from 0 to N - 1). Set SHARDS
+# when resubmitting single tasks (sbatch --array=7 --export=ALL,SHARDS=16 ...): a one-task
+# array's size is 1.
+SHARDS=${SHARDS:-${SLURM_ARRAY_TASK_COUNT:?}}
+if [ "$SLURM_ARRAY_TASK_ID" -ge "$SHARDS" ]; then
+  echo "slurm-array.sh: task $SLURM_ARRAY_TASK_ID of $SHARDS shards; set SHARDS to the whole array's size" >&2
+  exit 2
+fi
 exec "${EYERAY:-./build/eyeray}" dataset "$SPEC" -o "$OUT" --shard "${SLURM_ARRAY_TASK_ID}/${SHARDS}" \
   --threads "${SLURM_CPUS_PER_TASK:-1}"

@@ -31,6 +31,15 @@ std::string matrix(const Mat4& m) {
   return s;
 }
 
+std::string rotation(const core::Mat3& m) {
+  std::string s = "[";
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) s += (c ? " " : "") + num(m(r, c));
+    s += r < 2 ? "; " : "]";
+  }
+  return s;
+}
+
 std::string column(const Eigen::Vector4d& v) {
   return "[" + num(v[0]) + "; " + num(v[1]) + "; " + num(v[2]) + "; " + num(v[3]) + "]";
 }
@@ -100,7 +109,9 @@ std::string script(const scene::Scene& scene, const std::string& scene_file) {
       << ", Fick angles " << num(eye.horizontal_deg()) << ", " << num(eye.vertical_deg()) << " deg).\n"
       << name << " = eye_make(" << num(g.cornea_radius_mm * m_per_mm) << ", eye(3));\n"
       << name << ".trans = " << matrix(eye_trans(eye)) << ";\n"
-      << name << ".rest_pos = " << name << ".trans(1:3, 1:3);\n"
+      << "% The rest (primary) position: the eye frame at Fick angles 0 in the head, for et_simul's\n"
+      << "% Listing's-law torsion in eye_look_at.\n"
+      << name << ".rest_pos = " << rotation(eye.rotation_world_from_head() * eye_frame_flip()) << ";\n"
       << name << ".r_cornea = " << num(g.cornea_radius_mm * m_per_mm) << ";\n"
       << name << ".pos_cornea = " << column(eye_point(eye.cornea_centre_eye())) << ";\n"
       << "% One refracting surface, as in eyeray: the inner surface and the aqueous humour take the\n"
@@ -136,7 +147,9 @@ std::string script(const scene::Scene& scene, const std::string& scene_file) {
     s << "\n% eyeray's analytic truth for " << name << " (docs/etsimul.md)\nexpected_cr_" << name << " = {";
     for (std::size_t k = 0; k < scene.leds.size(); ++k) {
       const truth::Glint g = truth::compute_glint(scene.camera, eye, scene.leds[k], static_cast<int>(k));
-      const bool seen = g.path_found && g.front_facing && g.inside_limbus && g.in_front_of_camera && g.in_image && g.p_img;
+      // et_simul's eye_find_cr gives [] off the cornea; camera_project marks nothing outside
+      // the image (its valid indices are never applied), so neither does this.
+      const bool seen = g.path_found && g.front_facing && g.inside_limbus && g.in_front_of_camera && g.p_img;
       if (seen) {
         const core::Vec2 p = image_from_pixel(scene.camera, *g.p_img);
         s << (k ? ", " : "") << "[" << num(p.x()) << "; " << num(p.y()) << "]";

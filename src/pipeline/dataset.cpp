@@ -11,6 +11,8 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <unistd.h>
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/core/rng.hpp"
@@ -264,6 +266,9 @@ std::string index_name(std::uint64_t index, std::uint64_t count) {
 Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, const std::string& override_path = "",
               const Json& override_value = nullptr) {
   Json values = Json::object();
+  // The scene with the values drawn so far: a tie reads its field there (the field itself
+  // drawn, or an element or a part of a drawn one, or the base scene's).
+  Json working = base;
   // The grid: every combination of the grid parameters' values (the first parameter in the
   // spec's sorted order varying slowest), sample i taking combination i mod their number.
   std::vector<const DatasetParameter*> grid;
@@ -284,6 +289,7 @@ Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, co
     const Distribution& d = p.distribution;
     if (p.path == override_path) {
       values[p.path] = override_value;
+      scene::set_json_path(working, p.path, override_value, "parameters." + p.path);
       continue;
     }
     core::Pcg32 rng(spec.seed, index, path_key(p.path), 0x64617461u);
@@ -301,11 +307,17 @@ Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, co
         break;
       case Distribution::Kind::truncated_normal:
         for (std::size_t i = 0; i < d.mean.size(); ++i) {
-          // Inverse CDF restricted to [low, high]: Phi^-1(Phi(a) + u (Phi(b) - Phi(a))).
-          const double a = normal_cdf((d.low[i] - d.mean[i]) / d.sigma[i]);
-          const double b = normal_cdf((d.high[i] - d.mean[i]) / d.sigma[i]);
-          const double x = d.mean[i] + d.sigma[i] * sensor::normal_quantile(a + uniform_open() * (b - a));
-          v.push_back(std::clamp(x, d.low[i], d.high[i]));
+          // Inverse CDF restricted to [a, b] (standardised): Phi^-1(Phi(a) + u (Phi(b) -
+          // Phi(a))). An interval in the upper half is mirrored into the lower one first,
+          // where Phi keeps its precision (near 1 it rounds to 1, whose quantile is infinite).
+          double a = (d.low[i] - d.mean[i]) / d.sigma[i], b = (d.high[i] - d.mean[i]) / d.sigma[i];
+          const bool mirrored = a + b > 0.0;
+          if (mirrored) std::tie(a, b) = std::pair(-b, -a);
+          const double pa = normal_cdf(a), pb = normal_cdf(b);
+          const double p = std::clamp(pa + uniform_open() * (pb - pa), std::nextafter(0.0, 1.0), std::nextafter(1.0, 0.0));
+          double z = sensor::normal_quantile(p);
+          if (mirrored) z = -z;
+          v.push_back(std::clamp(d.mean[i] + d.sigma[i] * z, d.low[i], d.high[i]));
         }
         values[p.path] = as_json(v, d.vector);
         break;
@@ -331,7 +343,7 @@ Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, co
         values[p.path] = d.values[static_cast<std::size_t>(index % d.values.size())];
         break;
       case Distribution::Kind::relative: {
-        const Json* other = values.contains(d.relative_to) ? &values[d.relative_to] : find_path(base, d.relative_to);
+        const Json* other = find_path(working, d.relative_to);
         std::vector<double> o, off;
         bool vo = false, voff = false;
         if (!other || !numbers_of(*other, o, vo) || !numbers_of(d.offset, off, voff) || vo != voff ||
@@ -345,6 +357,7 @@ Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, co
         break;
       }
     }
+    scene::set_json_path(working, p.path, values[p.path], "parameters." + p.path);
   }
   return values;
 }
@@ -430,8 +443,12 @@ DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) 
       throw core::ValidationError({"parameters." + p.path + ".relative_to: the ties form a cycle"});
     visiting.insert(p.path);
     if (p.distribution.kind == Distribution::Kind::relative) {
-      const auto it = by_path.find(p.distribution.relative_to);
-      if (it != by_path.end()) visit(*it->second);
+      // After every parameter that sets the field, a part of it, or a whole it is part of.
+      const std::string& to = p.distribution.relative_to;
+      for (const auto& q : parameters) {
+        const bool overlaps = q.path == to || to.rfind(q.path + ".", 0) == 0 || q.path.rfind(to + ".", 0) == 0;
+        if (overlaps && q.path != p.path) visit(q);
+      }
     }
     visiting.erase(p.path);
     done.insert(p.path);
@@ -439,11 +456,25 @@ DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) 
   };
   for (const auto& p : parameters) visit(p);
 
+  // The grid's combinations must be countable.
+  {
+    long double combinations = 1.0L;
+    for (const auto& p : spec.parameters)
+      if (p.distribution.kind == Distribution::Kind::grid) combinations *= static_cast<long double>(p.distribution.values.size());
+    if (combinations > 1e18L)
+      throw core::ValidationError({"parameters: the grid parameters have " + scene::show_number(static_cast<double>(combinations)) +
+                                   " combinations; at most 1e18"});
+  }
   // The base scene, sample 0 and every parameter at its extremes must be valid scenes; a
   // tie to a field needs the field in the parameters or in the base scene.
   const Json base = scene::read_json_file(spec.scene_file);
+  auto drawn = [&](const std::string& to) {
+    for (const auto& q : spec.parameters)
+      if (q.path == to || to.rfind(q.path + ".", 0) == 0 || q.path.rfind(to + ".", 0) == 0) return true;
+    return false;
+  };
   for (const auto& p : spec.parameters)
-    if (p.distribution.kind == Distribution::Kind::relative && !by_path.count(p.distribution.relative_to) &&
+    if (p.distribution.kind == Distribution::Kind::relative && !drawn(p.distribution.relative_to) &&
         !find_path(base, p.distribution.relative_to))
       problems.add("parameters." + p.path + ".relative_to = \"" + p.distribution.relative_to +
                    "\": neither a parameter nor a field given in the base scene " + spec.scene_file.string());
@@ -521,45 +552,70 @@ Json identity_of(const DatasetSpec& spec, const Json& base) {
           {"files", spec.files}};
 }
 
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 /// Creates the directory with its dataset.json, or checks that it holds the same dataset.
+/// The file is made by link(2) from a complete temporary, which fails if another run made it
+/// first: then that one is read and compared (two runs of different specs cannot both win).
 void claim_directory(const fs::path& dir, const Json& identity) {
   const fs::path file = dir / "dataset.json";
-  if (fs::exists(file)) {
-    const Json existing = scene::read_json_file(file);
-    if (existing != identity) {
-      const Json diff = Json::diff(existing, identity);
-      const std::string where = diff.empty() ? std::string("?") : diff.front().value("path", std::string("?"));
-      throw core::ValidationError({dir.string() + ": holds another dataset (its dataset.json differs at " + where +
-                                   "); use a new directory, or the spec it was made with"});
-    }
-    return;
-  }
   fs::create_directories(dir);
-  io::write_text_atomically(file, identity.dump(2) + "\n");
+  if (!fs::exists(file)) {
+    const fs::path temporary = dir / (".dataset.json.claim." + std::to_string(::getpid()));
+    {
+      std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+      out << identity.dump(2) << "\n";
+      if (!out.flush()) throw std::runtime_error(temporary.string() + ": cannot write");
+    }
+    const int linked = ::link(temporary.c_str(), file.c_str());
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    if (linked == 0) return;
+  }
+  const Json existing = scene::read_json_file(file);
+  if (existing != identity) {
+    const Json diff = Json::diff(existing, identity);
+    const std::string where = diff.empty() ? std::string("?") : diff.front().value("path", std::string("?"));
+    throw core::ValidationError({dir.string() + ": holds another dataset (its dataset.json differs at " + where +
+                                 "); use a new directory, or the spec it was made with"});
+  }
 }
 
 fs::path record_path(const fs::path& dir, std::uint64_t index, std::uint64_t count) {
   return dir / "records" / (index_name(index, count) + ".json");
 }
 
-/// Removes the temporary files a killed run left for the given indices (only those: another
-/// shard may be writing its own in the same directory).
-void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds, const Shard& shard, std::uint64_t count) {
+/// Removes the temporary files a killed run left for one sample (called just before that
+/// sample is rendered again, so never while another run writes it).
+void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds, const std::string& name) {
   std::vector<std::string> subdirectories{"records"};
   for (const auto& k : kinds) subdirectories.push_back(directory_of(k));
   for (const auto& sub : subdirectories) {
     const fs::path d = dir / sub;
     if (!fs::is_directory(d)) continue;
     for (const auto& entry : fs::directory_iterator(d)) {
-      const std::string name = entry.path().filename().string();
-      // io::write_*_atomically's temporaries: ".<name>.tmp.<pid>...".
-      if (name.size() < 2 || name[0] != '.' || name.find(".tmp.") == std::string::npos) continue;
-      const std::string digits = name.substr(1, name.find('.', 1) - 1);
-      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-      const std::uint64_t index = std::stoull(digits);
-      if (index < count && index % shard.count == shard.index) fs::remove(entry.path());
+      const std::string file = entry.path().filename().string();
+      // io::write_*_atomically's temporaries: ".<name>.<extension>.tmp.<pid>...".
+      if (file.rfind("." + name + ".", 0) == 0 && file.find(".tmp.") != std::string::npos) fs::remove(entry.path());
     }
   }
+}
+
+/// FNV-1a of a file's bytes: the record's check that the file is the one it wrote.
+std::string content_hash(const std::string& bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+  return text;
 }
 
 Json ellipse_summary(const std::optional<truth::EllipseFit>& fit) {
@@ -631,26 +687,68 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
                   {"glints_px", glints},
                   {"eyelid_openness", truth.eyelids ? Json::array({truth.eyelids->upper_openness, truth.eyelids->lower_openness})
                                                     : Json(nullptr)}};
-  const Json record = {{"index", index}, {"parameters", values}, {"files", files}, {"truth", summary}};
+  // Each file's size and hash, so that resuming and merging can tell a complete sample from
+  // one whose record outlived a file.
+  Json checks = Json::object();
+  for (const auto& kind : spec.files) {
+    const std::string bytes = read_bytes(path_of(kind));
+    checks[kind] = {{"bytes", bytes.size()}, {"fnv1a64", content_hash(bytes)}};
+  }
+  const Json record = {{"index", index}, {"parameters", values}, {"files", files}, {"checks", checks}, {"truth", summary}};
   io::write_text_atomically(record_path(dir, index, spec.count), record.dump() + "\n");
 }
 
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+/// Whether sample `index` is complete in `dir`: its record, and every file it names with the
+/// size and hash it records.
+bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t count) {
+  const fs::path record_file = record_path(dir, index, count);
+  if (!fs::exists(record_file)) return false;
+  Json record;
+  try {
+    record = Json::parse(read_bytes(record_file));
+    for (const auto& [kind, file] : record.at("files").items()) {
+      const fs::path p = dir / file.get<std::string>();
+      if (!fs::exists(p)) return false;
+      const std::string bytes = read_bytes(p);
+      const auto& check = record.at("checks").at(kind);
+      if (bytes.size() != check.at("bytes").get<std::size_t>() || content_hash(bytes) != check.at("fnv1a64").get<std::string>())
+        return false;
+    }
+  } catch (const std::exception&) {
+    return false;  // a record that is not what this program writes
+  }
+  return true;
 }
 
-/// Writes manifest.jsonl when every sample has its record; returns how many are missing.
-std::uint64_t write_manifest_if_complete(const fs::path& dir, std::uint64_t count) {
+/// Writes manifest.jsonl when every sample is complete (by its record alone: a shard checks
+/// its own samples fully, the others' records it only looks for, stopping at the first that
+/// is missing). Returns whether it was written. A run killed while writing it left a
+/// temporary, removed once the manifest stands; two runs that write it at once write the same
+/// bytes, so the loser of the race is content with the winner's.
+bool write_manifest_if_complete(const fs::path& dir, std::uint64_t count) {
+  for (std::uint64_t i = 0; i < count; ++i)
+    if (!fs::exists(record_path(dir, i, count))) return false;
+  std::string manifest;
+  for (std::uint64_t i = 0; i < count; ++i) manifest += read_bytes(record_path(dir, i, count));
+  try {
+    io::write_text_atomically(dir / "manifest.jsonl", manifest);
+  } catch (const std::exception&) {
+    if (!fs::exists(dir / "manifest.jsonl") || read_bytes(dir / "manifest.jsonl") != manifest) throw;
+  }
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string file = entry.path().filename().string();
+    if (file.rfind(".manifest.jsonl.tmp.", 0) == 0) {
+      std::error_code ignored;
+      fs::remove(entry.path(), ignored);
+    }
+  }
+  return true;
+}
+
+std::uint64_t missing_samples(const fs::path& dir, std::uint64_t count) {
   std::uint64_t missing = 0;
-  for (std::uint64_t i = 0; i < count; ++i) missing += !fs::exists(record_path(dir, i, count));
-  if (missing > 0) return missing;
-  io::write_file_atomically(dir / "manifest.jsonl", [&](std::ostream& out) {
-    for (std::uint64_t i = 0; i < count; ++i) out << read_bytes(record_path(dir, i, count));
-  });
-  return 0;
+  for (std::uint64_t i = 0; i < count; ++i) missing += !sample_complete(dir, i, count);
+  return missing;
 }
 
 }  // namespace
@@ -660,25 +758,33 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   const Json base = scene::read_json_file(spec.scene_file);
   const fs::path& dir = options.output_directory;
   claim_directory(dir, identity_of(spec, base));
-  remove_leftovers(dir, spec.files, options.shard, spec.count);
   DatasetReport report;
-  std::vector<std::uint64_t> todo;
+  // The shard's samples, complete ones counted (a first pass, so that nothing is held per
+  // sample), then the others rendered.
+  std::uint64_t todo = 0;
   for (std::uint64_t i = options.shard.index; i < spec.count; i += options.shard.count) {
-    if (fs::exists(record_path(dir, i, spec.count))) ++report.already_complete;
-    else todo.push_back(i);
+    if (sample_complete(dir, i, spec.count)) ++report.already_complete;
+    else ++todo;
   }
   const auto start = std::chrono::steady_clock::now();
-  DatasetProgress progress{0, todo.size(), 0.0};
+  DatasetProgress progress{0, todo, 0.0};
   if (options.progress) options.progress(progress);
-  for (const std::uint64_t i : todo) {
+  for (std::uint64_t i = options.shard.index; i < spec.count && report.rendered < todo; i += options.shard.count) {
+    if (sample_complete(dir, i, spec.count)) continue;
+    const std::string name = index_name(i, spec.count);
+    std::error_code ignored;
+    fs::remove(record_path(dir, i, spec.count), ignored);  // a record whose files are not all there
+    remove_leftovers(dir, spec.files, name);
     render_sample(spec, base, dir, i);
     ++report.rendered;
     progress.done = report.rendered;
     progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (options.progress) options.progress(progress);
   }
-  report.missing = write_manifest_if_complete(dir, spec.count);
-  report.manifest_written = report.missing == 0;
+  report.manifest_written = write_manifest_if_complete(dir, spec.count);
+  report.missing = 0;
+  if (!report.manifest_written)
+    for (std::uint64_t i = 0; i < spec.count; ++i) report.missing += !fs::exists(record_path(dir, i, spec.count));
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }
@@ -698,7 +804,7 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
   for (std::uint64_t i = 0; i < count; ++i) {
     std::vector<fs::path> holders;
     for (const auto& in : inputs)
-      if (fs::exists(record_path(in, i, count))) holders.push_back(in);
+      if (sample_complete(in, i, count)) holders.push_back(in);
     if (holders.empty()) continue;
     const Json record = Json::parse(read_bytes(record_path(holders.front(), i, count)));
     std::vector<std::string> relative{fs::path("records") / record_path(holders.front(), i, count).filename()};
@@ -716,7 +822,8 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
       io::write_text_atomically(output / name, bytes);
     }
   }
-  return write_manifest_if_complete(output, count);
+  write_manifest_if_complete(output, count);
+  return missing_samples(output, count);
 }
 
 }  // namespace eyeray::pipeline
