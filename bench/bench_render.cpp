@@ -3,6 +3,10 @@
 // and labels + coverage at 4 x 4 and 8 x 8 stratified samples per pixel. Report: bench/README in docs/benchmarks.md.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+#include <fstream>
+
+#include "eyeray/pipeline/dataset.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
@@ -126,6 +130,38 @@ void BM_MotionTruthSaccadeExample(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_MotionTruthSaccadeExample)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Dataset throughput (issue 6): `eyeray dataset` of the near-eye face example (eye with lids,
+// lashes and skin; image, labels, truth and the sensor frame per sample, gaze and pupil
+// sampled) into a fresh directory, 4 samples per iteration, at 320 x 240 with 16 samples per
+// pixel (arg 0) and 640 x 480 with 64 (arg 1); items are images.
+void BM_DatasetNearEyeFace(benchmark::State& state) {
+  const bool large = state.range(0) == 1;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "eyeray-bench-dataset";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string spec_file = (dir / "spec.json").string();
+  {
+    std::ofstream spec(spec_file);
+    spec << R"({"schema": "eyeray.dataset/1", "scene": ")" << EYERAY_SOURCE_DIR << R"(/examples/near-eye-face.json",
+      "count": 4, "seed": 1, "parameters": {
+        "eye.gaze.target_mm": {"uniform": [[-350, -250, 1000], [350, 300, 1000]]},
+        "eye.pupil_radius_mm": {"truncated_normal": {"mean": 2.2, "sigma": 0.7, "low": 1.0, "high": 3.8}},
+        "camera.resolution_px": {"list": [)" << (large ? "[640, 480]" : "[320, 240]") << R"(]},
+        "render.samples_per_pixel": {"list": [)" << (large ? 64 : 16) << "]}}}";
+  }
+  const auto spec = eyeray::pipeline::load_dataset_file(spec_file);
+  int run = 0;
+  for (auto _ : state) {
+    eyeray::pipeline::DatasetOptions options;
+    options.output_directory = dir / ("run" + std::to_string(run++));
+    auto report = eyeray::pipeline::run_dataset(spec, options);
+    benchmark::DoNotOptimize(report);
+  }
+  state.SetItemsProcessed(state.iterations() * 4);
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_DatasetNearEyeFace)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // The whole ground truth of the face example (contours, glints, occlusion by lids, lashes and
 // skin, the visible pupil area, the lid margins and canthi).

@@ -116,6 +116,12 @@ std::string truth(const std::string& text, const std::string& base_directory) {
   return eyeray::pipeline::truth_document(description, eyeray::scene::build_scene(description)).dump();
 }
 
+/// The parser's checks alone (names, types, ranges, consistency), without building: what
+/// every assignment runs.
+void check(const std::string& text, const std::string& base_directory) {
+  describe(text, base_directory);
+}
+
 void validate(const std::string& text, const std::string& base_directory) {
   const auto description = describe(text, base_directory);
   py::gil_scoped_release release;
@@ -159,6 +165,8 @@ PYBIND11_MODULE(_eyeray, m) {
   m.def("truth", &truth, py::arg("scene_json"), py::arg("base_directory") = ".", "The truth file's JSON text.");
   m.def("validate", &validate, py::arg("scene_json"), py::arg("base_directory") = ".",
         "Checks a scene as the command line does (SceneError with every message).");
+  m.def("check", &check, py::arg("scene_json"), py::arg("base_directory") = ".",
+        "The scene parser's checks alone, without building the scene (SceneError with every message).");
   m.def("read_exr", &read_exr, py::arg("path"), "The planes of an EXR file eyeray wrote, as float32 arrays.");
   m.def("read_png", &read_png, py::arg("path"), "A grey PNG as a uint16 array.");
 }

@@ -46,6 +46,7 @@ def test_render_gives_the_numbers_of_the_command_line(tmp_path):
     assert np.array_equal(result.image, eyeray.read_png(str(tmp_path / "out" / "image.png")))
     assert np.array_equal(result.sensor, eyeray.read_png(str(tmp_path / "out" / "sensor.png")))
     coverage = eyeray.read_exr(str(tmp_path / "out" / "coverage.exr"))
+    assert set(coverage) == {"coverage." + name for name in result.coverage}
     for name, plane in result.coverage.items():
         assert np.array_equal(plane, coverage["coverage." + name]), name
     with open(tmp_path / "out" / "truth.json") as f:
@@ -87,7 +88,7 @@ def test_fields_are_attributes_checked_as_they_are_set():
     with pytest.raises(eyeray.SceneError):
         scene.eyelids.closedness = "half"
     assert scene.eyelids.closedness == 0.2
-    with pytest.raises(eyeray.SceneError):
+    with pytest.raises(IndexError):
         scene.leds[5].radius_mm = 1.0
     assert isinstance(eyeray.SceneError("x"), ValueError)
     del scene.eyelids
@@ -120,3 +121,101 @@ def test_the_seed_papers_example_runs(tmp_path):
     assert result.image.shape == (72, 96)
     assert result.truth["pupil"]["ellipse"] is not None
     assert os.path.exists(tmp_path / "scene.json")
+
+
+def test_a_moving_face_renders_as_the_command_line(tmp_path):
+    scene = eyeray.Scene.load(os.path.join(SOURCE, "examples", "saccade-blur.json"))
+    with scene.changes():
+        scene.camera.resolution_px = [48, 36]
+        scene.camera.focal_length_mm = 0.21
+    scene.render.samples_per_pixel = 4
+    path = tmp_path / "moving.json"
+    scene.save(path)
+    assert cli("render", str(path), "-o", str(tmp_path / "out"), "--threads", "1").returncode == 0
+    result = scene.render(threads=2)
+    assert np.array_equal(result.radiance, eyeray.read_exr(tmp_path / "out" / "radiance.exr")["Y"])
+    assert np.array_equal(result.sensor, eyeray.read_png(tmp_path / "out" / "sensor.png"))
+    with open(tmp_path / "out" / "truth.json") as f:
+        assert result.truth == json.load(f)
+
+
+def test_values_are_converted_or_refused_and_a_refusal_undoes_the_change():
+    scene = eyeray.Scene.from_dict(SMALL)
+    scene.camera.resolution_px = [np.int64(64), 48]            # numpy inside a list
+    scene.leds = ({"position_mm": (5, -20, 34), "radius_mm": np.float32(0.5)},)  # tuples inside
+    assert scene.leds[0].position_mm == [5, -20, 34]
+    scene.leds[0].position_mm[0] = 6
+    assert scene.leds[0].position_mm == [6, -20, 34]
+    scene.validate()
+    for bad in (object(), float("nan"), {"a": float("inf")}):
+        with pytest.raises(eyeray.SceneError):
+            scene.eye.pupil_radius_mm = bad
+        assert scene.eye.pupil_radius_mm == 2.5
+    scene.validate()
+    with pytest.raises(ValueError):
+        scene.render(threads=2.5)
+    with pytest.raises(ValueError):
+        scene.render(threads=True)
+    with pytest.raises(OSError):
+        eyeray.read_png("/nonexistent/x.png")
+
+
+def test_arrays_iterate_index_and_delete():
+    scene = eyeray.Scene.from_dict(SMALL)
+    assert list(scene.camera.position_mm) == [8, -24, 36]
+    x, y = scene.camera.resolution_px
+    assert (x, y) == (64, 48)
+    assert np.asarray(scene.camera.position_mm).tolist() == [8, -24, 36]
+    assert len([led for led in scene.leds]) == 2
+    assert scene.leds[-1].position_mm == [20, -16, 30]
+    with pytest.raises(IndexError):
+        scene.leds[2]
+    del scene.leds[0]
+    assert len(scene.leds) == 1 and scene.leds[0].position_mm == [20, -16, 30]
+    with pytest.raises(AttributeError):
+        scene.eye.pupl_radius_mm  # a misspelt read is not a default
+    assert not hasattr(scene.camera, "focal_lenght_mm")
+    assert not scene.eye.kappa_horizontal_deg
+
+
+def test_changes_that_are_only_valid_together(tmp_path):
+    scene = eyeray.Scene.from_dict({"camera": {"position_mm": [0, 0, 60]}})
+    with pytest.raises(eyeray.SceneError):
+        scene.face = {}  # needs eyelids
+    with scene.changes():
+        scene.face = {}
+        scene.eyelids = {"closedness": 0.3}
+    assert scene.eyelids.closedness == 0.3
+    with pytest.raises(eyeray.SceneError):
+        with scene.changes():
+            scene.eyelids.closedness = 0.5
+            scene.eye.pupil_radius_mm = 9.0
+    assert scene.eyelids.closedness == 0.3  # both undone
+
+
+def test_files_as_the_command_line_reads_them(tmp_path):
+    (tmp_path / "dup.json").write_text('{"camera": {"position_mm": [0, 0, 50], "position_mm": [0, 0, 60]}}')
+    with pytest.raises(eyeray.SceneError) as e:
+        eyeray.Scene.load(tmp_path / "dup.json")
+    assert "appears twice" in e.value.args[0][0]
+    (tmp_path / "nan.json").write_text('{"camera": {"position_mm": [0, 0, NaN]}}')
+    with pytest.raises(eyeray.SceneError):
+        eyeray.Scene.load(tmp_path / "nan.json")
+    # Saved elsewhere, a relative iris image still names the same file.
+    project = tmp_path / "project"
+    project.mkdir()
+    iris = np.zeros((1, 1), dtype=np.uint8)
+    import shutil
+    shutil.copy(os.path.join(SOURCE, "examples", "near-eye.json"), project / "scene.json")
+    subprocess.run([CLI, "render", str(project / "scene.json"), "-o", str(project / "r"), "--spp", "1",
+                    "--set", "camera.resolution_px=[16,12]"], check=True, capture_output=True)
+    shutil.copy(project / "r" / "image.png", project / "iris.png")
+    scene = eyeray.Scene.load(project / "scene.json")
+    with scene.changes():
+        scene.render.materials.iris_texture = "image"
+        scene.render.materials.iris_image = "iris.png"
+    (tmp_path / "other").mkdir()
+    scene.save(tmp_path / "other" / "copy.json")
+    assert cli("validate", str(tmp_path / "other" / "copy.json")).returncode == 0
+    assert oct(os.stat(tmp_path / "other" / "copy.json").st_mode & 0o777) != oct(0o600)
+    del iris
