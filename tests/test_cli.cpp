@@ -843,8 +843,9 @@ TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
   // The last to finish may have seen another's samples still missing: a rerun (or merge)
   // writes the manifest; the samples themselves are all there.
   EXPECT_EQ(records_in(dir / "shared"), 12u);
-  if (!fs::exists(dir / "shared" / "manifest.jsonl"))
+  if (!fs::exists(dir / "shared" / "manifest.jsonl")) {
     ASSERT_EQ(run("dataset " + spec + " -o " + quote((dir / "shared").string())).exit_code, 0);
+  }
   EXPECT_EQ(tree(dir / "shared"), reference);
   // Three directories, merged.
   std::string parts;
