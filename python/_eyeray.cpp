@@ -136,6 +136,25 @@ py::dict read_exr(const std::string& path) {
   return planes;
 }
 
+/// Writes a 2-D uint8 or uint16 array as a grey PNG (8 or 16 bits), atomically.
+void write_png(const std::string& path, py::array image) {
+  if (image.ndim() != 2) throw py::value_error("write_png: the image must be 2-D (rows, columns)");
+  const int height = static_cast<int>(image.shape(0)), width = static_cast<int>(image.shape(1));
+  std::vector<std::uint16_t> pixels(static_cast<std::size_t>(width) * height);
+  int bits = 8;
+  if (py::isinstance<py::array_t<std::uint8_t>>(image)) {
+    const auto a = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>::ensure(image);
+    std::copy(a.data(), a.data() + pixels.size(), pixels.begin());
+  } else if (py::isinstance<py::array_t<std::uint16_t>>(image)) {
+    const auto a = py::array_t<std::uint16_t, py::array::c_style | py::array::forcecast>::ensure(image);
+    std::copy(a.data(), a.data() + pixels.size(), pixels.begin());
+    bits = 16;
+  } else {
+    throw py::value_error("write_png: the image must be uint8 or uint16");
+  }
+  eyeray::io::write_png_gray(path, width, height, bits, pixels);
+}
+
 py::array_t<std::uint16_t> read_png(const std::string& path) {
   const auto png = eyeray::io::read_png_gray(path);
   return image(png.pixels, png.width, png.height);
@@ -169,4 +188,5 @@ PYBIND11_MODULE(_eyeray, m) {
         "The scene parser's checks alone, without building the scene (SceneError with every message).");
   m.def("read_exr", &read_exr, py::arg("path"), "The planes of an EXR file eyeray wrote, as float32 arrays.");
   m.def("read_png", &read_png, py::arg("path"), "A grey PNG as a uint16 array.");
+  m.def("write_png", &write_png, py::arg("path"), py::arg("image"), "Writes a uint8 or uint16 2-D array as a grey PNG.");
 }

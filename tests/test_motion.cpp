@@ -428,6 +428,11 @@ TEST(MotionScene, RefusesBadMotionNamingTheField) {
   refused(R"("motion": {"exposure_ms": 4, "eye": {"saccade": {"amplitude_deg": -2}}})", "motion.eye.saccade.amplitude_deg = -2");
   refused(R"("motion": {"exposure_ms": 4, "eye": {"saccade": {"amplitude_deg": 5, "duration_ms": 0}}})",
           "motion.eye.saccade.duration_ms = 0");
+  refused(R"("motion": {"exposure_ms": 4, "eye": {"saccade": {"duration_ms": 1000.5}}})",
+          "motion.eye.saccade.duration_ms = 1000.5: must be in (0.0, 1000.0]");
+  // Unknown keys are refused listing every allowed one, those only asked about too.
+  refused(R"("motion": {"exposure_ms": 4, "foo": 1})", "rolling_shutter");
+  refused(R"("motion": {"exposure_ms": 4, "eye": {"bogus": 1}})", "saccade");
   refused(R"("motion": {"exposure_ms": 4, "eye": {"horizontal_deg_s": 5000}})", "motion.eye.horizontal_deg_s = 5000");
   refused(R"("motion": {"exposure_ms": 4, "rolling_shutter": {}})", "motion.rolling_shutter.row_time_us: required");
   refused(R"("motion": {"exposure_ms": 4, "face_keys": 1})", "motion.face_keys = 1");

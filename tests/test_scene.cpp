@@ -307,7 +307,10 @@ TEST(SceneUnknownKeys, MessageListsTheAllowedKeys) {
 
   const auto root = problems_of(R"({"cmaera": {}})");
   ASSERT_EQ(root.size(), 1u) << joined(root);
-  EXPECT_EQ(root[0], "cmaera: unknown key (allowed here: camera, eye, leds, render, schema, truth)");
+  // Every top-level section, also those the parser only asks about (found in review: the
+  // optional sections were left out of the list).
+  EXPECT_EQ(root[0], "cmaera: unknown key (allowed here: camera, eye, eyelids, face, head, head_mesh, leds, motion, "
+                     "render, schema, sensor, truth)");
 }
 
 // ---- wrong types --------------------------------------------------------------------------

@@ -1,8 +1,9 @@
 #!/bin/bash
 # One shard of an eyeray dataset per Slurm array task, all writing into one shared directory
 # (docs/datasets.md#a-slurm-job-array). Submit from the eyeray checkout:
-#   jobid=$(sbatch --parsable --array=0-15 examples/datasets/slurm-array.sh)
-#   sbatch --dependency=afterok:$jobid --wrap "./build/eyeray dataset $SPEC -o $OUT"   # writes the manifest
+#   export SPEC=examples/datasets/near-eye-gaze.json OUT=/shared/near-eye-gaze
+#   jobid=$(sbatch --parsable --array=0-15 --export=ALL examples/datasets/slurm-array.sh)
+#   sbatch --dependency=afterok:$jobid --export=ALL --wrap './build/eyeray dataset "$SPEC" -o "$OUT"'  # the manifest
 # SPEC, OUT and EYERAY (the program) may be set in the environment (sbatch --export=ALL,SPEC=...).
 #SBATCH --job-name=eyeray-dataset
 #SBATCH --cpus-per-task=4

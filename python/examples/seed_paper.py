@@ -48,6 +48,9 @@ def main(output_directory="out/seed-paper", width=640, height=480, threads=None)
         print("glint of LED", glint["led"], "at", glint["p_img_px"], "visible" if glint["visible"] else "not visible")
     os.makedirs(output_directory, exist_ok=True)
     scene.save(os.path.join(output_directory, "scene.json"))
+    eyeray.write_png(os.path.join(output_directory, "image.png"), result.image)
+    eyeray.write_png(os.path.join(output_directory, "labels.png"), result.labels)
+    print("wrote scene.json, image.png and labels.png into", output_directory)
     return scene, result
 
 

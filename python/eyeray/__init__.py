@@ -25,7 +25,7 @@ import numpy as np
 from . import _eyeray
 from ._eyeray import SceneError
 
-__all__ = ["Scene", "RenderResult", "SceneError", "version", "read_exr", "read_png"]
+__all__ = ["Scene", "RenderResult", "SceneError", "version", "read_exr", "read_png", "write_png"]
 
 version = _eyeray.version
 
@@ -36,6 +36,11 @@ def read_exr(path):
         return _eyeray.read_exr(os.fspath(path))
     except RuntimeError as e:
         raise OSError(f"{path}: {e}") from None
+
+
+def write_png(path, image):
+    """Writes a 2-D uint8 or uint16 array as a grey PNG (8 or 16 bits), atomically."""
+    _eyeray.write_png(os.fspath(path), np.asarray(image))
 
 
 def read_png(path):
@@ -188,7 +193,10 @@ class _Node:
 
     def __eq__(self, other):
         mine = self.to_dict()
-        return mine == (other.to_dict() if isinstance(other, _Node) else other)
+        try:
+            return mine == _plain(other, self._path)  # tuples and numpy values as lists and numbers
+        except SceneError:
+            return False
 
     def __repr__(self):
         if not self.is_set():

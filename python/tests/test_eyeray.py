@@ -121,6 +121,9 @@ def test_the_seed_papers_example_runs(tmp_path):
     assert result.image.shape == (72, 96)
     assert result.truth["pupil"]["ellipse"] is not None
     assert os.path.exists(tmp_path / "scene.json")
+    assert np.array_equal(eyeray.read_png(tmp_path / "image.png"), result.image)
+    assert np.array_equal(eyeray.read_png(tmp_path / "labels.png"), result.labels)
+    assert scene.camera.resolution_px == (96, 72)  # a node equals a tuple of its values
 
 
 def test_a_moving_face_renders_as_the_command_line(tmp_path):

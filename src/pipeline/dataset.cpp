@@ -398,6 +398,7 @@ DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) 
     problems.add(root.path_of("schema") + ": must be \"" + std::string(dataset_schema) + "\"");
   if (const auto scene_file = root.optional_string("scene")) spec.scene_file = base_directory / *scene_file;
   else problems.add(root.path_of("scene") + ": required (the base scene file, relative to this file)");
+  if (!root.has("count")) problems.add(root.path_of("count") + ": required (the number of samples, an integer in [1, 100000000])");
   spec.count = static_cast<std::uint64_t>(root.integer("count", 1, 1, 100000000));
   spec.seed = static_cast<std::uint64_t>(root.integer("seed", 0, 0, 2147483647));
   std::optional<std::vector<std::string>> files;

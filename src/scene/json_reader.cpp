@@ -71,6 +71,7 @@ std::string ObjectReader::path_of(const std::string& key) const {
 }
 
 bool ObjectReader::has(const std::string& key) const {
+  known_.insert(key);  // a key asked about is an allowed one (named in "allowed here")
   return object_ != nullptr && object_->contains(key);
 }
 

@@ -451,9 +451,8 @@ MotionDescription parse_motion(ObjectReader r, const std::optional<sensor::Senso
       p.amplitude_deg = sc.number("amplitude_deg", p.amplitude_deg, {0.0, 90.0, true});
       p.direction_deg = sc.number("direction_deg", p.direction_deg, {-360.0, 360.0});
       p.onset_ms = sc.number("onset_ms", p.onset_ms, {-1e4, 1e4});
-      p.duration_ms = sc.number("duration_ms", 0.0, {0.0, 1000.0});
-      if (sc.has("duration_ms") && !(p.duration_ms > 0.0))
-        sc.problems().add(sc.path_of("duration_ms") + " = 0.0: must be in (0, 1000] (leave it out for the main sequence's)");
+      // Absent: the main sequence's duration.
+      if (sc.has("duration_ms")) p.duration_ms = sc.number("duration_ms", 0.0, {0.0, 1000.0, true});
       sc.finish();
       m.eye.saccade = p;
     }

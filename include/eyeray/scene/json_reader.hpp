@@ -83,7 +83,7 @@ class ObjectReader {
   const Json* object_ = nullptr;
   std::string path_;
   Problems& problems_;
-  std::set<std::string> known_;
+  mutable std::set<std::string> known_;  // has() counts too: every key the reader knows
 };
 
 }  // namespace eyeray::scene
