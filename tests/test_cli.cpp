@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "eyeray/io/atomic_file.hpp"
+#include "test_support.hpp"
 
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/png.hpp"
@@ -35,45 +36,15 @@ using nlohmann::json;
 const fs::path kCli = EYERAY_CLI;
 const fs::path kSource = EYERAY_SOURCE_DIR;
 
-// A fresh directory under the system temp directory, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("eyeray-test-cli-" + std::to_string(stamp) + "-" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
+using eyeray::test_support::file_tree;
+using eyeray::test_support::read_text;
+using eyeray::test_support::TempDir;
+using eyeray::test_support::write_text;
 
 std::string quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += (c == '\'') ? std::string("'\\''") : std::string(1, c);
   return out + "'";
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
 }
 
 std::vector<std::string> entries(const fs::path& dir) {
@@ -583,7 +554,7 @@ TEST(CliRender, MotionIsValidatedEverywhereAndExposedOnlyForItsOwnExposure) {
   TempDir dir;
   write_text(dir / "keyfail.json", R"({"camera": {"position_mm": [0, 0, 40], "resolution_px": [32, 24], "fx_px": 40},
       "motion": {"exposure_ms": 10, "head": {"velocity_mm_s": [0, 0, 3000]}}})");
-  for (const std::string command : {"validate", "truth", "render"}) {
+  for (const std::string& command : {std::string("validate"), std::string("truth"), std::string("render")}) {
     const CliResult r = run(command + " " + quote((dir / "keyfail.json").string()) +
                             (command == "render" ? " -o " + quote((dir / "out").string()) : std::string()));
     EXPECT_EQ(r.exit_code, 2) << command << ": " << describe(r);
@@ -787,13 +758,6 @@ const char* kDatasetSpec = R"({"schema": "eyeray.dataset/1", "scene": "scene.jso
                  "eye.gaze.vertical_deg": {"truncated_normal": {"mean": 0, "sigma": 6, "low": -10, "high": 10}},
                  "eyelids.closedness": {"choice": [0.0, 0.2, 0.4]}}})";
 
-std::map<std::string, std::string> tree(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = read_text(e.path());
-  return files;
-}
-
 /// Starts the program in the background (stdout and stderr to /dev/null); returns its pid.
 pid_t spawn(const std::vector<std::string>& args) {
   const pid_t pid = fork();
@@ -829,7 +793,7 @@ TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
   const CliResult whole = run("dataset " + spec + " -o " + quote((dir / "whole").string()) + " --threads 1");
   ASSERT_EQ(whole.exit_code, 0) << describe(whole);
   EXPECT_TRUE(contains(whole.err, "all 12 samples complete, manifest.jsonl written")) << whole.err;
-  const auto reference = tree(dir / "whole");
+  const auto reference = file_tree(dir / "whole");
   // Three processes at once, one directory.
   std::vector<pid_t> shards;
   for (int k = 0; k < 3; ++k)
@@ -846,7 +810,7 @@ TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
   if (!fs::exists(dir / "shared" / "manifest.jsonl")) {
     ASSERT_EQ(run("dataset " + spec + " -o " + quote((dir / "shared").string())).exit_code, 0);
   }
-  EXPECT_EQ(tree(dir / "shared"), reference);
+  EXPECT_EQ(file_tree(dir / "shared"), reference);
   // Three directories, merged.
   std::string parts;
   for (int k = 0; k < 3; ++k) {
@@ -856,7 +820,7 @@ TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
   }
   const CliResult merged = run("dataset merge" + parts + " -o " + quote((dir / "merged").string()));
   ASSERT_EQ(merged.exit_code, 0) << describe(merged);
-  EXPECT_EQ(tree(dir / "merged"), reference);
+  EXPECT_EQ(file_tree(dir / "merged"), reference);
   // Killed after its third sample, then resumed.
   const pid_t victim = spawn({"dataset", (dir / "spec.json").string(), "-o", (dir / "killed").string(), "--threads", "1"});
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
@@ -873,7 +837,7 @@ TEST(CliDataset, WholeConcurrentShardsMergedAndKilledRunsAgreeByteForByte) {
   const CliResult resumed = run("dataset " + spec + " -o " + quote((dir / "killed").string()));
   ASSERT_EQ(resumed.exit_code, 0) << describe(resumed);
   EXPECT_TRUE(contains(resumed.err, std::to_string(before) + " already complete")) << resumed.err;
-  EXPECT_EQ(tree(dir / "killed"), reference);
+  EXPECT_EQ(file_tree(dir / "killed"), reference);
 }
 
 TEST(CliDataset, ABadSpecIsRefusedAndNothingIsWritten) {

@@ -20,6 +20,7 @@
 #include "eyeray/core/errors.hpp"
 #include "eyeray/pipeline/dataset.hpp"
 #include "statistics.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -28,28 +29,9 @@ namespace pipeline = eyeray::pipeline;
 using eyeray::scene::Json;
 using eyeray::test_statistics::chi_square_p;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("eyeray_dataset_" + std::to_string(::getpid()) + "_" +
-                                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  fs::path operator/(const std::string& name) const { return path / name; }
-};
-
-void write_text(const fs::path& p, const std::string& text) {
-  fs::create_directories(p.parent_path());
-  std::ofstream(p) << text;
-}
-
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using eyeray::test_support::read_text;
+using eyeray::test_support::TempDir;
+using eyeray::test_support::write_text;
 
 const char* kScene = R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10], "resolution_px": [48, 36],
   "focal_length_mm": 0.26, "pixel_pitch_um": 3, "f_number": 4},
@@ -206,13 +188,7 @@ TEST(DatasetSpec, BadDistributionsAreRefusedNamingTheField) {
   EXPECT_EQ(pipeline::parse_shard("2/5").index, 2u);
 }
 
-/// Every file under a directory (relative path -> bytes).
-std::map<std::string, std::string> contents(const fs::path& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = read_bytes(e.path());
-  return files;
-}
+const auto contents = eyeray::test_support::file_tree;
 
 const char* kParameters = R"("eye.gaze.horizontal_deg": {"uniform": [-15, 15]},
     "eye.gaze.vertical_deg": {"normal": {"mean": 0, "sigma": 5}},

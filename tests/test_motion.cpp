@@ -586,7 +586,7 @@ TEST(MotionTracer, AnEyeThatMovesOnlyBetweenKeysIsStillBounded) {
 TEST(MotionBlur, SkippedPixelsStayExactWithAMovingHead) {
   // The eye's swept bounds in use: a head translating and turning in a wide view whose corners
   // see nothing; skipping those pixels (and, with a face, the eye-only samples) changes no bit.
-  for (const std::string face : {std::string(), std::string(R"(, "eyelids": {"closedness": 0.2}, "face": {})")}) {
+  for (const std::string& face : {std::string(), std::string(R"(, "eyelids": {"closedness": 0.2}, "face": {})")}) {
     auto d = describe(R"({"camera": {"position_mm": [6, -10, 45], "look_at_mm": [0, 0, 5], "resolution_px": [96, 72],
         "focal_length_mm": 2, "pixel_pitch_um": 20, "f_number": 2.8},
       "leds": [{"position_mm": [-12, -8, 40], "radius_mm": 0.5}],

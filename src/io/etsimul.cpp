@@ -22,20 +22,13 @@ std::string num(double v) {
   return buffer;
 }
 
-std::string matrix(const Mat4& m) {
+/// A matrix in MATLAB's row syntax, [a b; c d].
+template <typename Matrix>
+std::string matrix(const Matrix& m) {
   std::string s = "[";
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) s += (c ? " " : "") + num(m(r, c));
-    s += r < 3 ? "; " : "]";
-  }
-  return s;
-}
-
-std::string rotation(const core::Mat3& m) {
-  std::string s = "[";
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) s += (c ? " " : "") + num(m(r, c));
-    s += r < 2 ? "; " : "]";
+  for (int r = 0; r < m.rows(); ++r) {
+    for (int c = 0; c < m.cols(); ++c) s += (c ? " " : "") + num(m(r, c));
+    s += r + 1 < m.rows() ? "; " : "]";
   }
   return s;
 }
@@ -111,7 +104,7 @@ std::string script(const scene::Scene& scene, const std::string& scene_file) {
       << name << ".trans = " << matrix(eye_trans(eye)) << ";\n"
       << "% The rest (primary) position: the eye frame at Fick angles 0 in the head, for et_simul's\n"
       << "% Listing's-law torsion in eye_look_at.\n"
-      << name << ".rest_pos = " << rotation(eye.rotation_world_from_head() * eye_frame_flip()) << ";\n"
+      << name << ".rest_pos = " << matrix(core::Mat3(eye.rotation_world_from_head() * eye_frame_flip())) << ";\n"
       << name << ".r_cornea = " << num(g.cornea_radius_mm * m_per_mm) << ";\n"
       << name << ".pos_cornea = " << column(eye_point(eye.cornea_centre_eye())) << ";\n"
       << "% One refracting surface, as in eyeray: the inner surface and the aqueous humour take the\n"

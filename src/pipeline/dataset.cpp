@@ -42,15 +42,22 @@ std::string extension_of(const std::string& kind) {
   return ".png";
 }
 
-/// FNV-1a, 64 bits: the key of a parameter's random stream (its path, not its position, so
-/// that adding a parameter leaves the others' draws alone).
-std::uint64_t path_key(const std::string& path) {
+/// FNV-1a, 64 bits: the key of a parameter's random stream (of its path, not its position,
+/// so that adding a parameter leaves the others' draws alone), and the record's check of a
+/// file's bytes.
+std::uint64_t fnv1a64(const std::string& bytes) {
   std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const unsigned char c : path) {
+  for (const unsigned char c : bytes) {
     h ^= c;
     h *= 0x100000001b3ull;
   }
   return h;
+}
+
+std::string content_hash(const std::string& bytes) {
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(fnv1a64(bytes)));
+  return text;
 }
 
 /// A number, or a non-empty array of numbers.
@@ -292,7 +299,7 @@ Json evaluate(const DatasetSpec& spec, const Json& base, std::uint64_t index, co
       scene::set_json_path(working, p.path, override_value, "parameters." + p.path);
       continue;
     }
-    core::Pcg32 rng(spec.seed, index, path_key(p.path), 0x64617461u);
+    core::Pcg32 rng(spec.seed, index, fnv1a64(p.path), 0x64617461u);
     auto uniform_open = [&rng] { return (rng.next_uint() + 0.5) * 0x1.0p-32; };
     std::vector<double> v;
     switch (d.kind) {
@@ -384,9 +391,6 @@ Json sample_parameters(const DatasetSpec& spec, const Json& base_scene, std::uin
   return evaluate(spec, base_scene, index);
 }
 
-Json sample_scene_document(const DatasetSpec& spec, const Json& base_scene, std::uint64_t index) {
-  return apply_values(base_scene, evaluate(spec, base_scene, index));
-}
 
 DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) {
   scene::Problems problems;
@@ -607,17 +611,6 @@ void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds
   }
 }
 
-/// FNV-1a of a file's bytes: the record's check that the file is the one it wrote.
-std::string content_hash(const std::string& bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const unsigned char c : bytes) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  char text[17];
-  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
-  return text;
-}
 
 Json ellipse_summary(const std::optional<truth::EllipseFit>& fit) {
   if (!fit) return nullptr;

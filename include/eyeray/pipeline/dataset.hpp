@@ -55,9 +55,6 @@ DatasetSpec load_dataset_file(const std::filesystem::path& path);
 /// Sample i's values (path -> value), from its own random streams keyed by (seed, i, path).
 scene::Json sample_parameters(const DatasetSpec& spec, const scene::Json& base_scene, std::uint64_t index);
 
-/// The scene document of sample i: the base with its values set.
-scene::Json sample_scene_document(const DatasetSpec& spec, const scene::Json& base_scene, std::uint64_t index);
-
 struct Shard {
   std::uint64_t index = 0, count = 1;  ///< this shard renders the samples i with i mod count = index
 };
