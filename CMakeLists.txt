@@ -23,54 +23,86 @@ find_package(OpenEXR 3 REQUIRED)
 find_package(assimp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+add_compile_definitions(EYERAY_VERSION="${PROJECT_VERSION}")
 
-# ---- the library -------------------------------------------------------------------------
-add_library(eyeray
-  src/core/errors.cpp
-  src/core/math.cpp
-  src/model/eye.cpp
-  src/model/camera.cpp
-  src/model/led.cpp
-  src/model/motion.cpp
-  src/model/sphere_paths.cpp
-  src/model/eyelids.cpp
-  src/model/eyelashes.cpp
-  src/model/periocular.cpp
-  src/model/head_shape.cpp
-  src/model/face_geometry.cpp
-  src/truth/ellipse.cpp
-  src/truth/ground_truth.cpp
-  src/scene/json_reader.cpp
-  src/scene/parse.cpp
-  src/scene/build.cpp
-  src/scene/motion.cpp
-  src/io/atomic_file.cpp
-  src/io/truth_json.cpp
-  src/io/etsimul.cpp
-  src/io/png.cpp
-  src/io/exr.cpp
-  src/io/mesh_file.cpp
-  src/render/embree_scene.cpp
-  src/render/coverage.cpp
-  src/render/sampling.cpp
-  src/render/cornea_lighting.cpp
-  src/render/iris_texture.cpp
-  src/render/skin_detail.cpp
-  src/sensor/random_variates.cpp
-  src/sensor/sensor.cpp
-  src/render/materials.cpp
-  src/render/integrator.cpp
-  src/pipeline/render_job.cpp
-  src/pipeline/scene_renderer.cpp
-  src/pipeline/dataset.cpp
-  src/pipeline/sequence.cpp
-)
-target_include_directories(eyeray PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(eyeray PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PNG::PNG embree TBB::tbb OpenEXR::OpenEXR assimp::assimp)
-target_compile_definitions(eyeray PUBLIC EYERAY_VERSION="${PROJECT_VERSION}")
-# Position-independent, so that the Python extension can link it.
-set_target_properties(eyeray PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# ---- the library: one target per module ---------------------------------------------------
+# Dependencies point one way (README, "Build graph"):
+#   core <- model <- truth, render, sensor, io <- scene <- exchange <- pipeline <- apps, python
+# Each module is compiled against a view of include/eyeray/ that holds only its own headers and
+# those of the modules below it (symbolic links under build/module-views/), so that an include
+# of a module above or beside it fails to compile, not just to link (tests/layering/).
+# Position-independent throughout, so that the Python extension can link the modules.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(EYERAY_MODULE_VIEWS ${CMAKE_BINARY_DIR}/module-views)
 
+# eyeray_module(NAME SOURCES src... DEPENDS module... [PUBLIC_LIBS lib...] [PRIVATE_LIBS lib...])
+function(eyeray_module name)
+  cmake_parse_arguments(M "" "" "SOURCES;DEPENDS;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  # Every module this one may see: itself, its dependencies and theirs.
+  set(visible ${name})
+  foreach(dep ${M_DEPENDS})
+    get_property(dep_visible GLOBAL PROPERTY EYERAY_VISIBLE_${dep})
+    if(NOT dep_visible)
+      message(FATAL_ERROR "eyeray module ${name}: dependency ${dep} is not defined (yet)")
+    endif()
+    list(APPEND visible ${dep_visible})
+  endforeach()
+  list(REMOVE_DUPLICATES visible)
+  set_property(GLOBAL PROPERTY EYERAY_VISIBLE_${name} ${visible})
+  set(view ${EYERAY_MODULE_VIEWS}/${name}/eyeray)
+  file(REMOVE_RECURSE ${view})
+  file(MAKE_DIRECTORY ${view})
+  foreach(m ${visible})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/include/eyeray/${m} ${view}/${m} SYMBOLIC)
+  endforeach()
+  add_library(eyeray_${name} STATIC ${M_SOURCES})
+  target_include_directories(eyeray_${name} PRIVATE ${EYERAY_MODULE_VIEWS}/${name})
+  list(TRANSFORM M_DEPENDS PREPEND eyeray_ OUTPUT_VARIABLE dep_targets)
+  target_link_libraries(eyeray_${name} PUBLIC ${dep_targets} ${M_PUBLIC_LIBS} PRIVATE ${M_PRIVATE_LIBS})
+endfunction()
+
+eyeray_module(core
+  SOURCES src/core/errors.cpp src/core/math.cpp
+  PUBLIC_LIBS Eigen3::Eigen)
+eyeray_module(model
+  SOURCES src/model/eye.cpp src/model/camera.cpp src/model/led.cpp src/model/motion.cpp
+          src/model/sphere_paths.cpp src/model/eyelids.cpp src/model/eyelashes.cpp
+          src/model/periocular.cpp src/model/head_shape.cpp src/model/face_geometry.cpp
+  DEPENDS core)
+eyeray_module(truth
+  SOURCES src/truth/ellipse.cpp src/truth/ground_truth.cpp
+  DEPENDS model)
+eyeray_module(render
+  SOURCES src/render/embree_scene.cpp src/render/coverage.cpp src/render/sampling.cpp
+          src/render/cornea_lighting.cpp src/render/iris_texture.cpp src/render/skin_detail.cpp
+          src/render/materials.cpp src/render/integrator.cpp
+  DEPENDS model
+  PRIVATE_LIBS embree TBB::tbb)
+eyeray_module(sensor
+  SOURCES src/sensor/random_variates.cpp src/sensor/sensor.cpp
+  DEPENDS model
+  PRIVATE_LIBS TBB::tbb)
+eyeray_module(io
+  SOURCES src/io/atomic_file.cpp src/io/png.cpp src/io/exr.cpp src/io/mesh_file.cpp
+  DEPENDS model
+  PRIVATE_LIBS PNG::PNG OpenEXR::OpenEXR assimp::assimp)
+eyeray_module(scene
+  SOURCES src/scene/json_reader.cpp src/scene/parse.cpp src/scene/build.cpp src/scene/motion.cpp
+  DEPENDS truth render sensor io
+  PUBLIC_LIBS nlohmann_json::nlohmann_json)
+eyeray_module(exchange
+  SOURCES src/exchange/truth_json.cpp src/exchange/etsimul.cpp
+  DEPENDS scene)
+eyeray_module(pipeline
+  SOURCES src/pipeline/render_job.cpp src/pipeline/scene_renderer.cpp src/pipeline/dataset.cpp
+          src/pipeline/sequence.cpp
+  DEPENDS exchange)
+
+# The whole library, for the front ends, the tests and the benchmarks: every module, and the
+# public headers of all of them.
+add_library(eyeray INTERFACE)
+target_include_directories(eyeray INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(eyeray INTERFACE eyeray_pipeline)
 # ---- the command-line program -------------------------------------------------------------
 add_executable(eyeray_cli apps/eyeray/main.cpp)
 set_target_properties(eyeray_cli PROPERTIES OUTPUT_NAME eyeray)

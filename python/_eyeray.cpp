@@ -13,7 +13,7 @@
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/png.hpp"
-#include "eyeray/io/truth_json.hpp"
+#include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"

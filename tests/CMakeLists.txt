@@ -58,3 +58,9 @@ add_test(NAME DatasetParallel.ThreeWorkersMatchOneRun
 add_test(NAME DatasetSlurm.JobArrayMatchesOneRun
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_slurm.sh $<TARGET_FILE:eyeray_cli> ${PROJECT_SOURCE_DIR})
 set_tests_properties(DatasetSlurm.JobArrayMatchesOneRun PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+
+# The modules' layering, against the compiler (tests/layering/check_layering.sh).
+get_target_property(EYERAY_EIGEN_INCLUDE Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+add_test(NAME Layering.ModulesSeeOnlyTheModulesBelow
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layering.sh ${CMAKE_CXX_COMPILER}
+                 ${EYERAY_MODULE_VIEWS} ${PROJECT_SOURCE_DIR}/include -I${EYERAY_EIGEN_INCLUDE})

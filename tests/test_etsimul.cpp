@@ -9,7 +9,7 @@
 #include <regex>
 
 #include "eyeray/core/errors.hpp"
-#include "eyeray/io/etsimul.hpp"
+#include "eyeray/exchange/etsimul.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 #include "test_support.hpp"
 
@@ -17,7 +17,7 @@ namespace {
 
 using eyeray::core::Vec2;
 using eyeray::core::Vec3;
-namespace etsimul = eyeray::io::etsimul;
+namespace etsimul = eyeray::exchange::etsimul;
 using eyeray::test_support::make_scene;
 
 /// The numbers of `name = [...]` in the script, row by row.

@@ -14,9 +14,9 @@
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/atomic_file.hpp"
-#include "eyeray/io/etsimul.hpp"
+#include "eyeray/exchange/etsimul.hpp"
 #include "eyeray/io/exr.hpp"
-#include "eyeray/io/truth_json.hpp"
+#include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/pipeline/dataset.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
         std::cerr << "eyeray: note: et_simul has no motion; exporting the still scene at the frame's mid-point, t = "
                   << motion.frame_mid_ms() << " ms\n";
       }
-      eyeray::io::write_text_atomically(export_output, eyeray::io::etsimul::script(mid ? *mid : scene, scene_file));
+      eyeray::io::write_text_atomically(export_output, eyeray::exchange::etsimul::script(mid ? *mid : scene, scene_file));
       if (!scene.face.meshes.empty() || !scene.face.hairs.empty())
         std::cerr << "eyeray: note: et_simul has no eyelids or face; " << export_output << " holds the bare eye\n";
       std::cerr << "eyeray: wrote " << export_output << "\n";

@@ -16,10 +16,10 @@
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/core/rng.hpp"
+#include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/png.hpp"
-#include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"
@@ -649,7 +649,7 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
   Json files = Json::object();
   for (const auto& kind : spec.files) files[kind] = directory_of(kind) + "/" + name + extension_of(kind);
   if (wants("truth")) {
-    Json document = io::truth_to_json(truth_scene, d.eye_preset, truth, second ? &*second : nullptr);
+    Json document = exchange::truth_to_json(truth_scene, d.eye_preset, truth, second ? &*second : nullptr);
     if (renderer->motion()) document["motion"] = motion_truth_document(*renderer->motion(), truth_scene);
     io::write_text_atomically(path_of("truth"), document.dump(2) + "\n");
   }

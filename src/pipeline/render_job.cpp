@@ -6,14 +6,15 @@
 #include <cmath>
 #include <fstream>
 
+#include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/exr.hpp"
 #include "eyeray/io/png.hpp"
-#include "eyeray/io/truth_json.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/ray_tracer.hpp"
+#include "eyeray/sensor/sensor.hpp"
 
 namespace eyeray::pipeline {
 namespace {
@@ -154,7 +155,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   std::optional<truth::GroundTruth> second_truth;
   if (truth_scene.second_eye) second_truth = scene::scene_ground_truth(truth_scene, 1);
   nlohmann::json truth_json =
-      io::truth_to_json(truth_scene, description.eye_preset, truth, second_truth ? &*second_truth : nullptr);
+      exchange::truth_to_json(truth_scene, description.eye_preset, truth, second_truth ? &*second_truth : nullptr);
   if (renderer.motion()) truth_json["motion"] = motion_truth_document(*renderer.motion(), truth_scene);
   io::write_text_atomically(add("truth.json"), truth_json.dump(2) + "\n");
 

@@ -6,7 +6,7 @@
 #include <type_traits>
 
 #include "eyeray/core/errors.hpp"
-#include "eyeray/io/truth_json.hpp"
+#include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/scene/json_reader.hpp"
 
 namespace eyeray::pipeline {
@@ -177,7 +177,7 @@ std::vector<float> SceneRenderer::render(const std::function<void(int, int)>& pr
 }
 
 nlohmann::json motion_truth_document(const scene::SceneMotion& motion, const scene::Scene& truth_scene) {
-  return io::motion_truth_to_json(motion.motion(),
+  return exchange::motion_truth_to_json(motion.motion(),
                                   scene::motion_truth(motion, truth_scene.camera, truth_scene.truth.pupil_contour_points),
                                   static_cast<int>(motion.key_times_ms().size()));
 }
@@ -200,7 +200,7 @@ nlohmann::json truth_document(const scene::SceneDescription& description, const 
   const truth::GroundTruth truth = scene::scene_ground_truth(truth_scene);
   std::optional<truth::GroundTruth> second;
   if (truth_scene.second_eye) second = scene::scene_ground_truth(truth_scene, 1);
-  nlohmann::json document = io::truth_to_json(truth_scene, description.eye_preset, truth, second ? &*second : nullptr);
+  nlohmann::json document = exchange::truth_to_json(truth_scene, description.eye_preset, truth, second ? &*second : nullptr);
   if (motion) document["motion"] = motion_truth_document(*motion, truth_scene);
   return document;
 }

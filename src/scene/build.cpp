@@ -2,6 +2,7 @@
 #include <stdexcept>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/core/rng.hpp"
 #include "eyeray/scene/json_reader.hpp"
 #include "eyeray/scene/scene.hpp"
 

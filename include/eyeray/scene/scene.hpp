@@ -15,9 +15,9 @@
 #include "eyeray/model/led.hpp"
 #include "eyeray/model/motion.hpp"
 #include "eyeray/model/periocular.hpp"
-#include "eyeray/render/integrator.hpp"
-#include "eyeray/render/materials.hpp"
-#include "eyeray/sensor/sensor.hpp"
+#include "eyeray/render/material_parameters.hpp"
+#include "eyeray/render/settings.hpp"
+#include "eyeray/sensor/sensor_parameters.hpp"
 #include "eyeray/scene/json_reader.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 

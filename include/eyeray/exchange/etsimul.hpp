@@ -11,7 +11,7 @@
 
 #include "eyeray/scene/scene.hpp"
 
-namespace eyeray::io::etsimul {
+namespace eyeray::exchange::etsimul {
 
 using Mat4 = Eigen::Matrix4d;
 
@@ -36,4 +36,4 @@ core::Vec2 pixel_from_image(const model::Camera& camera, const core::Vec2& p_ets
 /// has none), and the script says so.
 std::string script(const scene::Scene& scene, const std::string& scene_file);
 
-}  // namespace eyeray::io::etsimul
+}  // namespace eyeray::exchange::etsimul

@@ -1,7 +1,7 @@
 // et_simul export (see etsimul.hpp; docs/etsimul.md). Facts of et_simul used: eye_make,
 // camera_make, light_make, camera_project (x = f p1 / -p3, y = f p2 / -p3 for p = trans \ P)
 // and camera_take_image (camimg.cr, camimg.pc with FEAT_REFRACTION), as in its sources.
-#include "eyeray/io/etsimul.hpp"
+#include "eyeray/exchange/etsimul.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -11,7 +11,7 @@
 #include "eyeray/scene/json_reader.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
-namespace eyeray::io::etsimul {
+namespace eyeray::exchange::etsimul {
 
 namespace {
 constexpr double m_per_mm = 1e-3;
@@ -179,4 +179,4 @@ std::string script(const scene::Scene& scene, const std::string& scene_file) {
   return s.str();
 }
 
-}  // namespace eyeray::io::etsimul
+}  // namespace eyeray::exchange::etsimul

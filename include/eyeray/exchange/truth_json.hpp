@@ -7,7 +7,7 @@
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
-namespace eyeray::io {
+namespace eyeray::exchange {
 
 inline constexpr const char* truth_schema = "eyeray.truth/1";
 
@@ -24,4 +24,4 @@ nlohmann::json truth_to_json(const scene::Scene& scene, const std::string& eye_p
 nlohmann::json motion_truth_to_json(const scene::MotionDescription& motion, const scene::MotionTruth& truth,
                                     int face_keys);
 
-}  // namespace eyeray::io
+}  // namespace eyeray::exchange

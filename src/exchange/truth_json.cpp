@@ -1,9 +1,9 @@
 // Serialisation of the ground truth to JSON (schema "eyeray.truth/1", docs/ground-truth.md).
-#include "eyeray/io/truth_json.hpp"
+#include "eyeray/exchange/truth_json.hpp"
 
 #include <cmath>
 
-namespace eyeray::io {
+namespace eyeray::exchange {
 namespace {
 
 using nlohmann::json;
@@ -264,4 +264,4 @@ json motion_truth_to_json(const scene::MotionDescription& motion, const scene::M
           {"eyes", eyes}};
 }
 
-}  // namespace eyeray::io
+}  // namespace eyeray::exchange
