@@ -898,3 +898,50 @@ TEST(CliExport, EtSimulScriptIsWrittenOrRefused) {
   EXPECT_TRUE(contains(read_text(dir / "moving.m"), fick)) << fick;
   EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"face.m", "moving.m", "scene.m"}));
 }
+
+// ---- one error handler for every subcommand -------------------------------------------------
+
+// Bad input reads alike whatever the subcommand: exit 2 and "eyeray: FILE: invalid KIND:" with
+// each problem on its own line; an output that cannot be written is an error, exit 1.
+TEST(Cli, EverySubcommandReportsBadInputAlike) {
+  TempDir dir;
+  const fs::path scene = dir / "bad.json";
+  write_text(scene, R"({"eye": {"pupil_radus_mm": 2}})");
+  const std::string s = quote(scene.string());
+  const std::string out = quote((dir / "out").string());
+  for (const std::string command : {"truth " + s, "validate " + s, "render " + s + " -o " + out,
+                                    "expose " + s + " --radiance " + quote((dir / "r.exr").string()) + " -o " + out,
+                                    "export etsimul " + s + " -o " + quote((dir / "x.m").string())}) {
+    SCOPED_TRACE(command);
+    const CliResult r = run(command);
+    EXPECT_EQ(r.exit_code, 2) << describe(r);
+    EXPECT_TRUE(contains(r.err, "eyeray: " + scene.string() + ": invalid scene:\n  eye.pupil_radus_mm: unknown key"))
+        << describe(r);
+  }
+  EXPECT_FALSE(fs::exists(dir / "out"));
+
+  const fs::path sequence = dir / "sequence.json";
+  write_text(sequence, R"({"schema": "eyeray.sequence/1", "scene": "bad.json", "frames": 2, "tracks": {}, "bogus": 1})");
+  const CliResult q = run("sequence " + quote(sequence.string()) + " -o " + out);
+  EXPECT_EQ(q.exit_code, 2) << describe(q);
+  EXPECT_TRUE(contains(q.err, "eyeray: " + sequence.string() + ": invalid sequence:\n  bogus: unknown key")) << describe(q);
+
+  const fs::path dataset = dir / "dataset.json";
+  write_text(dataset, R"({"bogus": 1})");
+  const CliResult d = run("dataset " + quote(dataset.string()) + " -o " + out);
+  EXPECT_EQ(d.exit_code, 2) << describe(d);
+  EXPECT_TRUE(contains(d.err, "eyeray: " + dataset.string() + ": invalid dataset:\n")) << describe(d);
+  EXPECT_TRUE(contains(d.err, "\n  bogus: unknown key")) << describe(d);
+
+  fs::create_directories(dir / "empty");
+  const CliResult m = run("dataset merge " + quote((dir / "empty").string()) + " -o " + out);
+  EXPECT_EQ(m.exit_code, 2) << describe(m);
+  EXPECT_TRUE(contains(m.err, "eyeray: dataset merge:\n  ")) << describe(m);
+  EXPECT_FALSE(fs::exists(dir / "out"));
+
+  const fs::path good = dir / "good.json";
+  write_text(good, R"({"camera": {"position_mm": [0, 0, 50]}})");
+  const CliResult w = run("truth " + quote(good.string()) + " -o " + quote((dir / "good.json" / "truth.json").string()));
+  EXPECT_EQ(w.exit_code, 1) << describe(w);
+  EXPECT_TRUE(contains(w.err, "eyeray: error: ")) << describe(w);
+}
