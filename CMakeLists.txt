@@ -83,7 +83,7 @@ eyeray_module(sensor
   DEPENDS model
   PRIVATE_LIBS TBB::tbb)
 eyeray_module(io
-  SOURCES src/io/atomic_file.cpp src/io/png.cpp src/io/exr.cpp src/io/mesh_file.cpp
+  SOURCES src/io/atomic_file.cpp src/io/input_file.cpp src/io/png.cpp src/io/exr.cpp src/io/mesh_file.cpp
   DEPENDS model
   PRIVATE_LIBS PNG::PNG OpenEXR::OpenEXR assimp::assimp)
 eyeray_module(scene

@@ -2,7 +2,9 @@
 // values, and refusal of inconsistent input without leaving a file behind.
 #include <gtest/gtest.h>
 #include <png.h>
+#include <sys/stat.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <filesystem>
 #include <fstream>
@@ -117,6 +119,118 @@ TEST(Png, InterlacedFilesAreRead) {
   ASSERT_EQ(img.height, h);
   EXPECT_EQ(img.bits, 16);
   EXPECT_EQ(img.pixels, values);
+}
+
+// ---- the PNG reader on hostile input (issue 14) ----------------------------------------
+
+std::vector<std::uint8_t> file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+void put_bytes(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                              static_cast<std::streamsize>(bytes.size()));
+}
+/// Whether reading `path` is refused with a message that names the file and contains `what`.
+::testing::AssertionResult refused(const fs::path& path, const std::string& what,
+                                   const eyeray::io::PngReadLimits& limits = {}) {
+  try {
+    eyeray::io::read_png_gray(path, limits);
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    if (m.find(path.string()) != std::string::npos && m.find(what) != std::string::npos)
+      return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure() << "refused, but with: " << m;
+  }
+  return ::testing::AssertionFailure() << "accepted";
+}
+
+/// A temporary directory for one test.
+struct PngDir {
+  fs::path path = fs::temp_directory_path() / ("eyeray_png_hostile_" + std::to_string(::getpid()));
+  PngDir() { fs::remove_all(path); fs::create_directories(path); }
+  ~PngDir() { fs::remove_all(path); }
+};
+
+/// A small 16-bit noise image written by eyeray's writer.
+fs::path noise_png(const fs::path& dir, int w, int h) {
+  std::vector<std::uint16_t> v(static_cast<std::size_t>(w) * h);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<std::uint16_t>((i * 2654435761u) >> 13);
+  const fs::path p = dir / "noise.png";
+  eyeray::io::write_png_gray(p, w, h, 16, v);
+  return p;
+}
+
+// A decompression bomb: a small file whose header claims a huge image is refused from the
+// header, before anything is decoded. The IHDR's size is patched (with its CRC recomputed by
+// zlib's crc32, independent of the reader) to beyond the side limit and beyond the pixel
+// limit.
+TEST(Png, HugeImagesAreRefusedFromTheHeader) {
+  PngDir dir;
+  const auto original = file_bytes(noise_png(dir.path, 4, 4));
+  ASSERT_GT(original.size(), 33u);
+  auto with_size = [&](std::uint32_t w, std::uint32_t h) {
+    auto b = original;
+    // Signature (8), IHDR length (4), "IHDR" (4), width (4), height (4), ...; CRC over type+data.
+    for (int k = 0; k < 4; ++k) {
+      b[16 + k] = static_cast<std::uint8_t>(w >> (24 - 8 * k));
+      b[20 + k] = static_cast<std::uint8_t>(h >> (24 - 8 * k));
+    }
+    const std::uint32_t crc = static_cast<std::uint32_t>(crc32(0, b.data() + 12, 17));
+    for (int k = 0; k < 4; ++k) b[29 + k] = static_cast<std::uint8_t>(crc >> (24 - 8 * k));
+    const fs::path p = dir.path / ("claims_" + std::to_string(w) + "x" + std::to_string(h) + ".png");
+    put_bytes(p, b);
+    return p;
+  };
+  EXPECT_TRUE(refused(with_size(16384 * 2, 16384 * 2), "not a readable PNG"));
+  EXPECT_TRUE(refused(with_size(16385, 4), "not a readable PNG"));
+  EXPECT_TRUE(refused(with_size(9000, 9000), "9000 x 9000 pixels: more than the 67108864 pixels"));
+  // The limits are the caller's: the same 4 x 4 file is refused below 16 pixels, read at 16.
+  const fs::path small = noise_png(dir.path, 4, 4);
+  eyeray::io::PngReadLimits limits;
+  limits.max_pixels = 15;
+  EXPECT_TRUE(refused(small, "4 x 4 pixels: more than the 15 pixels", limits));
+  limits.max_pixels = 16;
+  EXPECT_EQ(eyeray::io::read_png_gray(small, limits).pixels.size(), 16u);
+  limits.max_file_bytes = 10;
+  EXPECT_TRUE(refused(small, "more than the 10 bytes allowed", limits));
+}
+
+// Every truncation of a valid file is refused (never read as if complete, never a crash), and
+// so is a file with a corrupted byte anywhere past the signature (CRC or zlib check) unless
+// the byte lies where libpng does not look; none may crash.
+TEST(Png, TruncatedAndCorruptFilesAreRefused) {
+  PngDir dir;
+  const auto original = file_bytes(noise_png(dir.path, 23, 17));
+  const fs::path p = dir.path / "cut.png";
+  for (std::size_t n = 0; n < original.size(); ++n) {
+    put_bytes(p, std::vector<std::uint8_t>(original.begin(), original.begin() + static_cast<std::ptrdiff_t>(n)));
+    EXPECT_THROW(eyeray::io::read_png_gray(p), std::runtime_error) << "cut at " << n << " of " << original.size();
+  }
+  int refusals = 0;
+  for (std::size_t n = 8; n < original.size(); ++n) {
+    auto b = original;
+    b[n] ^= 0x5a;
+    put_bytes(p, b);
+    try {
+      eyeray::io::read_png_gray(p);
+    } catch (const std::runtime_error&) {
+      ++refusals;
+    }
+  }
+  // Every chunk is CRC-checked by default: each corrupted byte is caught.
+  EXPECT_EQ(refusals, static_cast<int>(original.size() - 8));
+}
+
+// Only regular files are read: a FIFO (which would block a plain open until a writer comes)
+// and a directory are refused at once.
+TEST(Png, OnlyRegularFilesAreRead) {
+  PngDir dir;
+  const fs::path fifo = dir.path / "fifo.png";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_TRUE(refused(fifo, "not a regular file"));
+  EXPECT_TRUE(refused(dir.path, "not a regular file"));
+  EXPECT_TRUE(refused(dir.path / "missing.png", "cannot open"));
 }
 
 TEST(Exr, FloatPlanesRoundTripExactlyAndAtomically) {

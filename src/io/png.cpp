@@ -7,12 +7,14 @@
 
 #include <csetjmp>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "eyeray/io/atomic_file.hpp"
+#include "eyeray/io/input_file.hpp"
 
 namespace eyeray::io {
 namespace {
@@ -87,50 +89,104 @@ void write_png_rgb(const std::filesystem::path& path, int width, int height,
                    std::vector<std::uint8_t>(rgb.begin(), rgb.end()), 3);
 }
 
-GrayImage read_png_gray(const std::filesystem::path& path) {
-  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"), std::fclose);
-  if (!file) throw std::runtime_error(path.string() + ": cannot open");
-  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png ? png_create_info_struct(png) : nullptr;
-  if (!png || !info) {
-    png_destroy_read_struct(&png, &info, nullptr);
+namespace {
+
+/// The decoder's state, on the heap: libpng reports errors by longjmp, which must not cross a
+/// live C++ object of the decoding frame (their destructors would be skipped). So the
+/// function that calls setjmp holds no such object: everything it touches lives here, behind
+/// a pointer that it never changes, and the caller, a plain C++ frame, cleans up.
+struct PngDecode {
+  const std::vector<std::uint8_t>* file = nullptr;  ///< the whole file, read before decoding
+  std::size_t position = 0;
+  PngReadLimits limits;
+  png_structp png = nullptr;
+  png_infop info = nullptr;
+  char error[256] = {};  ///< libpng's message, or ours
+  GrayImage image;
+  std::vector<std::uint8_t> data;
+  std::vector<png_bytep> rows;
+};
+
+[[noreturn]] void on_png_error(png_structp png, png_const_charp message) {
+  auto* d = static_cast<PngDecode*>(png_get_error_ptr(png));
+  std::snprintf(d->error, sizeof d->error, "not a readable PNG (%s)", message);
+  png_longjmp(png, 1);
+}
+/// Our own refusal, by the same way out.
+[[noreturn]] void refuse(PngDecode* d, const char* message) {
+  std::snprintf(d->error, sizeof d->error, "%s", message);
+  png_longjmp(d->png, 1);
+}
+void on_png_warning(png_structp, png_const_charp) {}
+
+void read_from_memory(png_structp png, png_bytep out, png_size_t length) {
+  auto* d = static_cast<PngDecode*>(png_get_io_ptr(png));
+  if (length > d->file->size() - d->position) refuse(d, "truncated: the file ends before the PNG does");
+  std::memcpy(out, d->file->data() + d->position, length);
+  d->position += length;
+}
+
+/// Decodes d->file into d->image; false with d->error set when libpng or a check refuses it.
+/// No C++ object lives in this frame (see PngDecode).
+bool decode_gray(PngDecode* d) {
+  if (setjmp(png_jmpbuf(d->png))) return false;
+  png_set_read_fn(d->png, d, read_from_memory);
+  // libpng's own limits too: on the header's size and on ancillary chunks' memory.
+  png_set_user_limits(d->png, static_cast<png_uint_32>(d->limits.max_side_px),
+                      static_cast<png_uint_32>(d->limits.max_side_px));
+  png_set_chunk_malloc_max(d->png, 1u << 20);
+  png_read_info(d->png, d->info);
+  if (png_get_color_type(d->png, d->info) != PNG_COLOR_TYPE_GRAY) refuse(d, "not a grayscale PNG");
+  const png_uint_32 width = png_get_image_width(d->png, d->info), height = png_get_image_height(d->png, d->info);
+  const int bits = png_get_bit_depth(d->png, d->info);
+  if (bits != 8 && bits != 16) refuse(d, "only 8- and 16-bit grayscale is read");
+  // The size, checked from the header before anything is decoded.
+  if (static_cast<std::uint64_t>(width) * height > d->limits.max_pixels) {
+    std::snprintf(d->error, sizeof d->error, "%u x %u pixels: more than the %llu pixels a PNG may have here", width,
+                  height, static_cast<unsigned long long>(d->limits.max_pixels));
+    return false;
+  }
+  d->image.width = static_cast<int>(width);
+  d->image.height = static_cast<int>(height);
+  d->image.bits = bits;
+  // The whole image at once, so that interlaced files (Adam7) are assembled by libpng.
+  png_set_interlace_handling(d->png);
+  png_read_update_info(d->png, d->info);
+  const std::size_t stride = static_cast<std::size_t>(width) * static_cast<std::size_t>(bits / 8);
+  d->data.resize(stride * height);
+  d->rows.resize(height);
+  for (png_uint_32 y = 0; y < height; ++y) d->rows[y] = d->data.data() + y * stride;
+  png_read_image(d->png, d->rows.data());
+  png_read_end(d->png, nullptr);
+  return true;
+}
+
+}  // namespace
+
+GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& limits) {
+  // The whole file first (a regular file only, of bounded size: no FIFO, device or directory).
+  const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
+  PngDecode d;
+  d.file = &bytes;
+  d.limits = limits;
+  d.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &d, on_png_error, on_png_warning);
+  d.info = d.png ? png_create_info_struct(d.png) : nullptr;
+  if (!d.png || !d.info) {
+    png_destroy_read_struct(&d.png, &d.info, nullptr);
     throw std::runtime_error(path.string() + ": cannot start PNG decoding");
   }
-  GrayImage out;
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_read_struct(&png, &info, nullptr);
-    throw std::runtime_error(path.string() + ": not a readable PNG");
-  }
-  png_init_io(png, file.get());
-  png_read_info(png, info);
-  if (png_get_color_type(png, info) != PNG_COLOR_TYPE_GRAY) {
-    png_destroy_read_struct(&png, &info, nullptr);
-    throw std::runtime_error(path.string() + ": not a grayscale PNG");
-  }
-  out.width = static_cast<int>(png_get_image_width(png, info));
-  out.height = static_cast<int>(png_get_image_height(png, info));
-  out.bits = png_get_bit_depth(png, info);
-  if (out.bits != 8 && out.bits != 16) {
-    png_destroy_read_struct(&png, &info, nullptr);
-    throw std::runtime_error(path.string() + ": only 8- and 16-bit grayscale is read");
-  }
-  // The whole image at once, so that interlaced files (Adam7) are assembled by libpng.
-  png_set_interlace_handling(png);
-  png_read_update_info(png, info);
-  const int bytes_per_sample = out.bits / 8;
-  const std::size_t stride = static_cast<std::size_t>(out.width) * bytes_per_sample;
-  std::vector<std::uint8_t> data(stride * out.height);
-  std::vector<png_bytep> rows(out.height);
-  for (int y = 0; y < out.height; ++y) rows[y] = data.data() + y * stride;
-  png_read_image(png, rows.data());
-  out.pixels.resize(static_cast<std::size_t>(out.width) * out.height);
+  const bool ok = decode_gray(&d);
+  png_destroy_read_struct(&d.png, &d.info, nullptr);
+  if (!ok) throw std::runtime_error(path.string() + ": " + d.error);
+  GrayImage out = std::move(d.image);
+  const std::size_t count = static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height);
+  out.pixels.resize(count);
   for (int y = 0; y < out.height; ++y) {
-    const std::uint8_t* row = rows[y];
+    const std::uint8_t* row = d.rows[static_cast<std::size_t>(y)];
     for (int x = 0; x < out.width; ++x)
       out.pixels[static_cast<std::size_t>(y) * out.width + x] =
           out.bits == 8 ? row[x] : static_cast<std::uint16_t>((row[2 * x] << 8) | row[2 * x + 1]);
   }
-  png_destroy_read_struct(&png, &info, nullptr);
   return out;
 }
 

@@ -17,11 +17,21 @@ void write_png_gray(const std::filesystem::path& path, int width, int height, in
 void write_png_rgb(const std::filesystem::path& path, int width, int height,
                    std::span<const std::uint8_t> rgb);
 
-/// Reads a grayscale PNG written by write_png_gray (8 or 16 bits); for tests and tools.
+/// What a PNG read from a user may be: checked from the file's size and the header, before
+/// anything is decoded (a small file can claim a huge image: a decompression bomb).
+struct PngReadLimits {
+  std::uint64_t max_file_bytes = std::uint64_t{256} << 20;  ///< 256 MiB on disk
+  std::uint32_t max_side_px = 16384;                         ///< width and height each
+  std::uint64_t max_pixels = std::uint64_t{1} << 26;          ///< 67 M pixels (128 MiB at 16 bits)
+};
+
+/// Reads an 8- or 16-bit grayscale PNG (as write_png_gray writes, or any other, interlaced or
+/// not). Refused with the file's name and the reason: not a regular file, larger than the
+/// limits, not a grayscale PNG of 8 or 16 bits, truncated or corrupt data (CRC, zlib).
 struct GrayImage {
   int width = 0, height = 0, bits = 0;
   std::vector<std::uint16_t> pixels;
 };
-GrayImage read_png_gray(const std::filesystem::path& path);
+GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& limits = {});
 
 }  // namespace eyeray::io
