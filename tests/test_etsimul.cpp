@@ -138,7 +138,7 @@ TEST(EtSimul, CamerasEtSimulCannotHoldAreRefused) {
     etsimul::script(distorted, "x");
     ADD_FAILURE() << "accepted";
   } catch (const eyeray::core::ValidationError& e) {
-    EXPECT_NE(e.messages().front().find("camera.distortion"), std::string::npos) << e.messages().front();
+    EXPECT_EQ(e.messages().front().rfind("camera.distortion[0] (k1) = -0.1: ", 0), 0u) << e.messages().front();
   }
   try {
     etsimul::script(anisotropic, "x");
@@ -146,6 +146,82 @@ TEST(EtSimul, CamerasEtSimulCannotHoldAreRefused) {
   } catch (const eyeray::core::ValidationError& e) {
     EXPECT_NE(e.messages().front().find("camera.fy_px = 910.0"), std::string::npos) << e.messages().front();
   }
+}
+
+TEST(EtSimul, TheRefusalNamesTheFirstNonZeroDistortionCoefficient) {
+  // OpenCV's distCoeffs order (calib3d, "Camera Calibration and 3D Reconstruction").
+  const char* names[5] = {"k1", "k2", "p1", "p2", "k3"};
+  for (int k = 0; k < 5; ++k) {
+    std::string d = "[0, 0, 0, 0, 0]";
+    d[1 + 3 * k] = '9';  // the k-th entry
+    const std::string json = R"({"camera": {"position_mm": [0, 0, 60], "fx_px": 900, "distortion": )" +
+                             std::regex_replace(d, std::regex("9"), "0.003") + "}}";
+    const auto s = make_scene(json);
+    const std::string expected = "camera.distortion[" + std::to_string(k) + "] (" + names[k] + ") = 0.003: ";
+    try {
+      etsimul::script(s, "x");
+      ADD_FAILURE() << "accepted " << json;
+    } catch (const eyeray::core::ValidationError& e) {
+      ASSERT_EQ(e.messages().size(), 1u);
+      EXPECT_EQ(e.messages().front().rfind(expected, 0), 0u) << e.messages().front();
+    }
+  }
+  // Tangential and a later radial term: the first non-zero one, p1, is named.
+  try {
+    etsimul::script(make_scene(R"({"camera": {"position_mm": [0, 0, 60], "fx_px": 900, "distortion": [0, 0, -0.002, 0.001, 0.01]}})"), "x");
+    ADD_FAILURE() << "accepted";
+  } catch (const eyeray::core::ValidationError& e) {
+    EXPECT_EQ(e.messages().front().rfind("camera.distortion[2] (p1) = -0.002: ", 0), 0u) << e.messages().front();
+  }
+}
+
+TEST(EtSimul, ASquarePixelCameraGivenBySensorSizeIsExported) {
+  // 1920 x 1080 on 2.688 x 1.512 mm at f = 2.8 mm: square 1.4 um pixels, fx = fy = 2000 px
+  // exactly in real numbers, 1 ulp apart once rounded.
+  const auto s = make_scene(R"({"camera": {"position_mm": [0, -10, 60], "look_at_mm": [0, 0, 0], "resolution_px": [1920, 1080],
+      "focal_length_mm": 2.8, "sensor_size_mm": [2.688, 1.512]}, "leds": [{"position_mm": [20, -30, 55]}]})");
+  const auto& in = s.camera.intrinsics();
+  EXPECT_NE(in.fx_px, in.fy_px);  // the case this is about
+  EXPECT_NEAR(in.fx_px, 2000.0, 1e-12);
+  EXPECT_NEAR(in.fy_px, 2000.0, 1e-12);
+  std::string script;
+  ASSERT_NO_THROW(script = etsimul::script(s, "x"));
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(script, m, std::regex("c\\.focal_length = ([-+0-9.eE]+);")));
+  const double focal = std::stod(m[1]);
+  EXPECT_NEAR(focal, 2000.0, 1e-12);
+  // et_simul's projection with that one focal length lands on eyeray's pixels (the corners'
+  // rays included) within the bound of etsimul.hpp: 0.5 * focal_tolerance * the distance
+  // from the principal point, plus the 1e-8 px the other scenes are held to.
+  const Eigen::Matrix4d c_trans = matrix_of(script, "c.trans");
+  for (int i = 0; i < 100; ++i) {
+    const Vec3 p_mm(std::sin(1.3 * i) * 25.0, std::cos(0.7 * i) * 14.0, std::sin(0.3 * i + 1) * 13.0);
+    const Eigen::Vector4d p = c_trans.colPivHouseholderQr().solve(Eigen::Vector4d(p_mm.x() * 1e-3, p_mm.y() * 1e-3, p_mm.z() * 1e-3, 1.0));
+    const Vec2 et(focal * p[0] / -p[2], focal * p[1] / -p[2]);
+    const auto expected = s.camera.project_world_point(p_mm);
+    ASSERT_TRUE(expected.has_value());
+    EXPECT_LT((etsimul::pixel_from_image(s.camera, et) - *expected).norm(), 1e-8 + 0.5 * etsimul::focal_tolerance * et.norm());
+  }
+}
+
+TEST(EtSimul, FocalLengthsFurtherApartThanTheToleranceAreRefused) {
+  auto refused = [](double relative) {
+    const double fy = 2000.0 * (1.0 + relative);
+    char json[200];
+    std::snprintf(json, sizeof json, R"({"camera": {"position_mm": [0, 0, 60], "fx_px": 2000, "fy_px": %.17g}})", fy);
+    try {
+      etsimul::script(make_scene(json), "x");
+      return std::string();
+    } catch (const eyeray::core::ValidationError& e) {
+      return e.messages().front();
+    }
+  };
+  EXPECT_EQ(refused(0.0), "");
+  EXPECT_EQ(refused(0.1 * etsimul::focal_tolerance), "");
+  EXPECT_EQ(refused(-0.1 * etsimul::focal_tolerance), "");
+  EXPECT_NE(refused(10 * etsimul::focal_tolerance).find("must be equal to a relative 1e-12 (they differ by "), std::string::npos)
+      << refused(10 * etsimul::focal_tolerance);
+  EXPECT_NE(refused(-10 * etsimul::focal_tolerance), "");
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // and camera_take_image (camimg.cr, camimg.pc with FEAT_REFRACTION), as in its sources.
 #include "eyeray/exchange/etsimul.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -73,18 +74,27 @@ core::Vec2 pixel_from_image(const model::Camera& camera, const core::Vec2& p) {
   return {in.cx_px + p.x(), in.cy_px - p.y()};
 }
 
+double focal_length(const model::Intrinsics& in) { return 0.5 * (in.fx_px + in.fy_px); }
+
 std::string script(const scene::Scene& scene, const std::string& scene_file) {
   const auto& in = scene.camera.intrinsics();
   std::vector<std::string> problems;
-  for (int k = 0; k < 5; ++k)
-    if (in.distortion[static_cast<std::size_t>(k)] != 0.0) {
-      problems.push_back("camera.distortion = [" + scene::show_number(in.distortion[0]) + ", ...]: et_simul's camera has "
-                         "no lens distortion; export a scene with distortion [0, 0, 0, 0, 0]");
+  // The first non-zero coefficient, by its name in OpenCV's order (camera.hpp).
+  static constexpr const char* distortion_names[5] = {"k1", "k2", "p1", "p2", "k3"};
+  for (std::size_t k = 0; k < in.distortion.size(); ++k)
+    if (in.distortion[k] != 0.0) {
+      problems.push_back("camera.distortion[" + std::to_string(k) + "] (" + distortion_names[k] + ") = " +
+                         scene::show_number(in.distortion[k]) +
+                         ": et_simul's camera has no lens distortion; export a scene with distortion [0, 0, 0, 0, 0]");
       break;
     }
-  if (in.fx_px != in.fy_px)
+  // One focal length: fx and fy equal to a relative focal_tolerance, so that a square-pixel
+  // camera given by sensor size (fx = f W / w and fy = f H / h, each rounded) is accepted.
+  const double focal_difference = std::abs(in.fx_px - in.fy_px) / std::max(in.fx_px, in.fy_px);
+  if (!(focal_difference <= focal_tolerance))
     problems.push_back("camera.fy_px = " + scene::show_number(in.fy_px) + ": et_simul's camera has one focal length; fx_px (" +
-                       scene::show_number(in.fx_px) + ") and fy_px must be equal");
+                       scene::show_number(in.fx_px) + ") and fy_px must be equal to a relative " +
+                       scene::show_number(focal_tolerance) + " (they differ by " + scene::show_number(focal_difference) + ")");
   if (!problems.empty()) throw core::ValidationError(problems);
 
   std::ostringstream s;
@@ -124,7 +134,7 @@ std::string script(const scene::Scene& scene, const std::string& scene_file) {
   s << "c = camera_make();\n"
     << "c.trans = " << matrix(camera_trans(scene.camera)) << ";\n"
     << "c.rest_trans = c.trans;\n"
-    << "c.focal_length = " << num(in.fx_px) << ";\n"
+    << "c.focal_length = " << num(focal_length(in)) << ";\n"
     << "c.resolution = [" << in.width_px << " " << in.height_px << "];\n"
     << "c.err = 0;\n\n";
   s << "lights = {};\n";
