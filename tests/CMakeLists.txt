@@ -48,6 +48,7 @@ eyeray_test(test_render_job)
 eyeray_test(test_motion)
 eyeray_test(test_dataset)
 eyeray_test(test_etsimul)
+eyeray_test(test_docs)
 
 # The cluster recipe: examples/datasets/parallel-hosts.sh with 3 GNU parallel workers, into one
 # shared directory and into three merged, against one run (docs/datasets.md).
