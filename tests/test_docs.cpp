@@ -1,4 +1,4 @@
-// The docs against the code: every JSON example in docs/ and the README is run, excerpts are held to the files they come from, the glint example's numbers are recomputed, and ground-truth.md's key tables are compared with the keys a truth file really has.
+// The docs against the code: every JSON example in docs/ and the README is run, excerpts are held to the files they come from, the glint example's numbers are recomputed, and the truth's key tables (ground-truth.md, motion.md's motion) are compared with the keys a truth file really has.
 //
 // The convention for JSON in the Markdown files (docs/*.md, README.md):
 //  - A ```json block is a complete example, and it is run: a scene (loaded from a file and
@@ -478,6 +478,27 @@ TEST(Docs, TheTruthSchemaDocumentsEveryKeyWritten) {
   const std::regex word("[a-z_]+");
   for (auto it = std::sregex_iterator(margin_list.begin(), margin_list.end(), word); it != std::sregex_iterator(); ++it) margin_names.insert(it->str());
   EXPECT_EQ(difference(margin_names, written_keys(t["eyelids"]["upper_margin"][0], {})), "") << "margin point";
+
+  // motion.md's table of truth.json's motion: a row whose first key is eyes[k].NAME names
+  // keys of each eye's entry.
+  const auto motion_doc = sections_of(read_text(source_dir / "docs" / "motion.md"));
+  ASSERT_TRUE(motion_doc.count("## Ground truth"));
+  std::set<std::string> motion_keys, eye_keys;
+  bool in_table = false;
+  for (const auto& line : lines_of(motion_doc.at("## Ground truth"))) {
+    if (line.rfind("|", 0) != 0) {
+      if (in_table) break;
+      continue;
+    }
+    in_table = true;
+    const auto names = code_spans(line.substr(1, line.find(" |", 1) - 1));
+    const bool of_eye = !names.empty() && names.front().rfind("eyes[k].", 0) == 0;
+    for (const auto& n : names) (of_eye ? eye_keys : motion_keys).insert(n.rfind("eyes[k].", 0) == 0 ? n.substr(8) : n);
+  }
+  motion_keys.insert("eyes");
+  EXPECT_EQ(difference(motion_keys, written_keys(t["motion"], {})), "") << "motion";
+  ASSERT_EQ(t["motion"]["eyes"].size(), 2u);
+  for (const auto& eye : t["motion"]["eyes"]) EXPECT_EQ(difference(eye_keys, written_keys(eye, {})), "") << "motion.eyes[k]";
 }
 
 }  // namespace
