@@ -457,6 +457,17 @@ TEST(Docs, TheTruthSchemaDocumentsEveryKeyWritten) {
   check("## `eyelids`", {&t["eyelids"], &second["eyelids"]});
   check("## `glints[i]`", {&t["glints"][0], &t["glints"][1], &second["glints"][0]});
 
+  // The values the top-level table gives: `units` as written, `generator`'s keys.
+  int values = 0;
+  for (const auto& line : lines_of(section("## Top level"))) {
+    std::smatch v;
+    if (!std::regex_search(line, v, std::regex(R"(^\| `(units|generator)` \| object \| `(\{[^`]*\})`)"))) continue;
+    const Json documented = Json::parse(v[2].str());
+    ++values;
+    if (v[1] == "units") EXPECT_EQ(documented, t["units"]);
+    else EXPECT_EQ(difference(written_keys(documented, {}), written_keys(t["generator"], {})), "") << "generator";
+  }
+  EXPECT_EQ(values, 2);
   // The sections named in running text.
   const auto point_names = code_spans(section("## `points`").substr(0, section("## `points`").find("\n\n")));
   EXPECT_EQ(difference({point_names.begin(), point_names.end()}, written_keys(t["points"], {})), "") << "points";
