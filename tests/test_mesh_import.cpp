@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <iostream>
 
@@ -202,6 +203,104 @@ TEST(MeshImport, BadHeadMeshesAreRefused) {
   } catch (const eyeray::core::ValidationError& e) {
     EXPECT_EQ(e.messages(), std::vector<std::string>{"head_mesh: give either face (the procedural skin) or head_mesh, not both"});
   }
+}
+
+// ---- malformed and hostile meshes (issue 14): refused with a reason, never a crash -------
+
+/// A binary little-endian PLY of `vertices` (x y z floats) and triangles given as raw int32
+/// indices (any value, also out of range), cut to `keep` bytes of its body if given.
+std::string binary_ply(const std::vector<float>& vertices, const std::vector<std::int32_t>& indices,
+                       std::size_t keep = std::string::npos) {
+  std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(vertices.size() / 3) +
+                       "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                       std::to_string(indices.size() / 3) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string body(reinterpret_cast<const char*>(vertices.data()), vertices.size() * sizeof(float));
+  for (std::size_t f = 0; f < indices.size() / 3; ++f) {
+    body += static_cast<char>(3);
+    body.append(reinterpret_cast<const char*>(indices.data() + 3 * f), 3 * sizeof(std::int32_t));
+  }
+  return header + body.substr(0, keep);
+}
+
+/// The message of read_mesh_file's refusal, or "accepted".
+std::string refusal(const fs::path& p, const eyeray::io::MeshReadOptions& options = {}) {
+  try {
+    eyeray::io::read_mesh_file(p, options);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(MeshImport, MalformedPlyFilesAreRefusedNotCrashed) {
+  TempDir dir;
+  const std::vector<float> tetra = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  // Control: the well-formed binary file reads.
+  write(dir / "good.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3}));
+  EXPECT_EQ(eyeray::io::read_mesh_file(dir / "good.ply").triangles.size(), 4u);
+  // Face indices past the vertex list, negative, and a body cut short (each crashed the
+  // process with a segmentation fault inside assimp).
+  write(dir / "past.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 4000000}));
+  write(dir / "negative.ply", binary_ply(tetra, {0, 2, 1, 0, 1, -7, 0, 3, 2, 1, 2, 3}));
+  write(dir / "cut.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3}, 60));
+  // ASCII: cut inside the vertex list (an abort on an assimp assertion in its triangulation),
+  // and an index out of range (reported valid while the heap was corrupted).
+  const std::string ascii = kTetraPly;
+  write(dir / "ascii_cut.ply", ascii.substr(0, ascii.find("end_header\n") + 17));
+  write(dir / "ascii_past.ply", ascii.substr(0, ascii.size() - 8) + "3 1 2 9\n");
+  for (const std::string name : {"past.ply", "negative.ply", "cut.ply", "ascii_cut.ply", "ascii_past.ply"}) {
+    SCOPED_TRACE(name);
+    const std::string why = refusal(dir / name);
+    EXPECT_NE(why, "accepted");
+    EXPECT_FALSE(why.empty());
+  }
+}
+
+// A glTF whose buffer lies outside the mesh's folder ("../") is not read (unless the caller
+// allows it); the same buffer beside the mesh is.
+TEST(MeshImport, ReferencesOutsideTheMeshFolderAreNotOpened) {
+  TempDir dir;
+  fs::create_directories(dir / "meshes");
+  std::vector<unsigned char> bytes;
+  const float positions[9] = {0, 0, 0, 2, 0, 0, 0, 3, 0};
+  const std::uint16_t indices[4] = {0, 1, 2, 0};
+  bytes.insert(bytes.end(), reinterpret_cast<const unsigned char*>(positions),
+               reinterpret_cast<const unsigned char*>(positions) + sizeof positions);
+  bytes.insert(bytes.end(), reinterpret_cast<const unsigned char*>(indices),
+               reinterpret_cast<const unsigned char*>(indices) + sizeof indices);
+  const std::string blob(bytes.begin(), bytes.end());
+  write(dir / "secret.bin", blob);
+  write(dir / "meshes" / "beside.bin", blob);
+  auto gltf = [](const std::string& uri) {
+    return R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+      "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+      "buffers": [{"byteLength": 44, "uri": ")" + uri + R"("}],
+      "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [2, 3, 0]},
+                    {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
+  };
+  write(dir / "meshes" / "inside.gltf", gltf("beside.bin"));
+  write(dir / "meshes" / "climbs.gltf", gltf("../secret.bin"));
+  write(dir / "meshes" / "absolute.gltf", gltf((dir / "secret.bin").string()));
+  EXPECT_EQ(eyeray::io::read_mesh_file(dir / "meshes" / "inside.gltf").triangles.size(), 1u);
+  EXPECT_NE(refusal(dir / "meshes" / "climbs.gltf"), "accepted");
+  EXPECT_NE(refusal(dir / "meshes" / "absolute.gltf"), "accepted");
+  eyeray::io::MeshReadOptions anywhere;
+  anywhere.confine_references = false;
+  EXPECT_EQ(eyeray::io::read_mesh_file(dir / "meshes" / "climbs.gltf", anywhere).triangles.size(), 1u);
+}
+
+// Only regular files within the size limit: a FIFO (which would block the importer) and a
+// directory are refused at once, a file over the limit before it is read.
+TEST(MeshImport, OnlyRegularFilesWithinTheLimitsAreRead) {
+  TempDir dir;
+  ASSERT_EQ(::mkfifo((dir / "fifo.obj").c_str(), 0600), 0);
+  EXPECT_EQ(refusal(dir / "fifo.obj"), "not a regular file");
+  EXPECT_EQ(refusal(dir.path), "not a regular file");
+  write(dir / "square.obj", kSquareObj);
+  eyeray::io::MeshReadOptions small;
+  small.max_file_bytes = 10;
+  EXPECT_NE(refusal(dir / "square.obj", small).find("more than the 10 bytes"), std::string::npos);
 }
 
 }  // namespace
