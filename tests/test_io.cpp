@@ -6,6 +6,8 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -263,6 +265,55 @@ TEST(Exr, FloatPlanesRoundTripExactlyAndAtomically) {
   EXPECT_THROW(eyeray::io::write_exr(dir / "bad.exr", w, h, {{"Y", wrong}}), std::invalid_argument);
   EXPECT_FALSE(fs::exists(dir / "bad.exr"));
   fs::remove_all(dir);
+}
+
+// ---- the EXR reader on hostile input (issue 14) ------------------------------------------
+
+// Every truncation of a valid file is refused naming the file, and a header whose data window
+// claims a huge image (patched here in the file's bytes) is refused before decoding.
+TEST(Exr, TruncatedFilesAndHugeWindowsAreRefused) {
+  PngDir dir;
+  const fs::path good = dir.path / "good.exr";
+  std::vector<float> y(6 * 5), z(6 * 5);
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    y[i] = static_cast<float>(i) * 0.25f;
+    z[i] = -static_cast<float>(i);
+  }
+  eyeray::io::write_exr(good, 6, 5, {{"Y", y}, {"Z", z}});
+  const auto original = file_bytes(good);
+  ASSERT_EQ(eyeray::io::read_exr(good).planes.size(), 2u);
+  const fs::path cut = dir.path / "cut.exr";
+  for (std::size_t n = 0; n < original.size(); ++n) {
+    put_bytes(cut, std::vector<std::uint8_t>(original.begin(), original.begin() + static_cast<std::ptrdiff_t>(n)));
+    try {
+      eyeray::io::read_exr(cut);
+      ADD_FAILURE() << "a file cut at " << n << " of " << original.size() << " bytes was read";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(cut.string()), std::string::npos) << e.what();
+    }
+  }
+  // The dataWindow attribute: name, type "box2i", size 16, then xMin yMin xMax yMax (int32 LE).
+  const std::string key = std::string("dataWindow") + '\0' + "box2i" + '\0';
+  const auto at = std::search(original.begin(), original.end(), key.begin(), key.end());
+  ASSERT_NE(at, original.end());
+  const std::size_t values = static_cast<std::size_t>(at - original.begin()) + key.size() + 4;
+  auto patched = original;
+  const std::int32_t huge = 19999;
+  std::memcpy(patched.data() + values + 8, &huge, 4);
+  std::memcpy(patched.data() + values + 12, &huge, 4);
+  // Room for the line-offset table that OpenEXR reads with the header (zeros: no valid offset).
+  patched.resize(patched.size() + (1u << 16), 0);
+  const fs::path bomb = dir.path / "bomb.exr";
+  put_bytes(bomb, patched);
+  try {
+    eyeray::io::read_exr(bomb);
+    ADD_FAILURE() << "a 20000 x 20000 window was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("20000 x 20000 pixels: outside"), std::string::npos) << e.what();
+  }
+  // And only regular files.
+  ASSERT_EQ(::mkfifo((dir.path / "fifo.exr").c_str(), 0600), 0);
+  EXPECT_THROW(eyeray::io::read_exr(dir.path / "fifo.exr"), std::runtime_error);
 }
 
 }  // namespace

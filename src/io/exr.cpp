@@ -4,13 +4,17 @@
 #include "eyeray/io/exr.hpp"
 
 #include "eyeray/io/atomic_file.hpp"
+#include "eyeray/io/input_file.hpp"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -43,24 +47,69 @@ void write_exr(const std::filesystem::path& path, int width, int height,
   });
 }
 
-ExrImage read_exr(const std::filesystem::path& path) {
-  Imf::InputFile file(path.c_str());
-  const auto window = file.header().dataWindow();
-  ExrImage out;
-  out.width = window.max.x - window.min.x + 1;
-  out.height = window.max.y - window.min.y + 1;
-  Imf::FrameBuffer frame;
-  for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
-    out.planes.emplace_back(it.name(), std::vector<float>(static_cast<std::size_t>(out.width) * out.height));
-  for (auto& [name, values] : out.planes) {
-    frame.insert(name, Imf::Slice(Imf::FLOAT,
-                                  reinterpret_cast<char*>(values.data()) -
-                                      (window.min.x + window.min.y * out.width) * sizeof(float),
-                                  sizeof(float), sizeof(float) * static_cast<std::size_t>(out.width)));
+namespace {
+
+/// An EXR file already in memory, as OpenEXR's input stream: the file was read whole (a
+/// regular file of bounded size, input_file.hpp), so OpenEXR never opens anything itself.
+class MemoryStream : public Imf::IStream {
+ public:
+  MemoryStream(const std::vector<std::uint8_t>& bytes, const std::string& name) : Imf::IStream(name.c_str()), bytes_(bytes) {}
+  bool read(char c[], int n) override {
+    if (n < 0 || static_cast<std::uint64_t>(n) > bytes_.size() - position_)
+      throw std::runtime_error("truncated: the file ends before the EXR does");
+    std::memcpy(c, bytes_.data() + position_, static_cast<std::size_t>(n));
+    position_ += static_cast<std::uint64_t>(n);
+    return position_ < bytes_.size();
   }
-  file.setFrameBuffer(frame);
-  file.readPixels(window.min.y, window.max.y);
-  return out;
+  std::uint64_t tellg() override { return position_; }
+  void seekg(std::uint64_t position) override {
+    if (position > bytes_.size()) throw std::runtime_error("an offset points past the end of the file");
+    position_ = position;
+  }
+
+ private:
+  const std::vector<std::uint8_t>& bytes_;
+  std::uint64_t position_ = 0;
+};
+
+}  // namespace
+
+ExrImage read_exr(const std::filesystem::path& path, const ExrReadLimits& limits) {
+  const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
+  try {
+    MemoryStream stream(bytes, path.string());
+    Imf::InputFile file(stream);
+    // The size from the header, checked before anything is allocated or decoded.
+    const auto window = file.header().dataWindow();
+    const std::int64_t width = std::int64_t{window.max.x} - window.min.x + 1;
+    const std::int64_t height = std::int64_t{window.max.y} - window.min.y + 1;
+    if (width < 1 || height < 1 || width > limits.max_side_px || height > limits.max_side_px ||
+        static_cast<std::uint64_t>(width * height) > limits.max_pixels)
+      throw std::runtime_error(std::to_string(width) + " x " + std::to_string(height) +
+                               " pixels: outside 1 .. " + std::to_string(limits.max_side_px) + " a side and " +
+                               std::to_string(limits.max_pixels) + " pixels");
+    if (window.min.x != 0 || window.min.y != 0)
+      throw std::runtime_error("the data window starts at (" + std::to_string(window.min.x) + ", " +
+                               std::to_string(window.min.y) + "), not (0, 0) as eyeray writes it");
+    int channels = 0;
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) ++channels;
+    if (channels > limits.max_planes)
+      throw std::runtime_error(std::to_string(channels) + " channels, more than " + std::to_string(limits.max_planes));
+    ExrImage out;
+    out.width = static_cast<int>(width);
+    out.height = static_cast<int>(height);
+    Imf::FrameBuffer frame;
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
+      out.planes.emplace_back(it.name(), std::vector<float>(static_cast<std::size_t>(width * height)));
+    for (auto& [name, values] : out.planes)
+      frame.insert(name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(values.data()), sizeof(float),
+                                    sizeof(float) * static_cast<std::size_t>(width)));
+    file.setFrameBuffer(frame);
+    file.readPixels(window.min.y, window.max.y);
+    return out;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path.string() + ": not a readable EXR (" + e.what() + ")");
+  }
 }
 
 }  // namespace eyeray::io
