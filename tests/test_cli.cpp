@@ -945,3 +945,22 @@ TEST(Cli, EverySubcommandReportsBadInputAlike) {
   EXPECT_EQ(w.exit_code, 1) << describe(w);
   EXPECT_TRUE(contains(w.err, "eyeray: error: ")) << describe(w);
 }
+
+// Symbolic links planted under the names a writer's temporary would have had with a
+// predictable suffix (pid, thread, counter: a shared directory, another user guessing) are
+// never written through: the file is written under a name of its own and the links' target
+// keeps its bytes.
+TEST(AtomicFile, PlantedLinksAtTemporaryNamesAreNeverFollowed) {
+  TempDir dir;
+  write_text(dir / "victim.txt", "precious");
+  const fs::path target = dir / "out.txt";
+  // The writer's next names: ".out.txt.tmp.<pid>.<thread>.<counter>.txt"; plant links at every
+  // counter value for this thread that the next writes can use.
+  const std::string thread = std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id()) % 1000000);
+  for (int counter = 0; counter < 64; ++counter)
+    fs::create_symlink(dir / "victim.txt", dir / (".out.txt.tmp." + std::to_string(::getpid()) + "." + thread + "." +
+                                                  std::to_string(counter) + ".txt"));
+  eyeray::io::write_text_atomically(target, "new content");
+  EXPECT_EQ(read_text(target), "new content");
+  EXPECT_EQ(read_text(dir / "victim.txt"), "precious");
+}

@@ -342,4 +342,77 @@ TEST(DatasetRun, ARecordWithoutItsFilesIsRedoneAndNotMerged) {
   EXPECT_EQ(contents(dir / "whole"), reference);
 }
 
+// ---- shared directories on hostile ground (issue 14) --------------------------------------
+
+// A record naming a file outside its own (here "../../escape/x", with a matching size and
+// hash) is not a complete sample: merge copies nothing outside its output and reports the
+// sample missing; resuming redoes it.
+TEST(DatasetRun, ARecordNamingAnotherPlaceIsNeitherMergedNorTrusted) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 2);
+  pipeline::DatasetOptions whole;
+  whole.output_directory = dir / "in" / "whole";
+  pipeline::run_dataset(spec, whole);
+  const auto reference = contents(dir / "in" / "whole");
+  const fs::path record_file = dir / "in" / "whole" / "records" / "000001.json";
+  Json record = Json::parse(read_text(record_file));
+  const std::string truth_bytes = read_text(dir / "in" / "whole" / record["files"]["truth"].get<std::string>());
+  record["files"]["truth"] = "../../escape/x";
+  fs::create_directories(dir / "escape");
+  write_text(dir / "escape" / "x", truth_bytes);  // size and hash match the record's checks
+  write_text(record_file, record.dump() + "\n");
+  // The output deeper than the input: its "../../escape/x" would be out/escape/x.
+  const fs::path merged = dir / "out" / "deep" / "merged";
+  EXPECT_EQ(pipeline::merge_datasets({dir / "in" / "whole"}, merged), 1u);
+  EXPECT_FALSE(fs::exists(dir / "out" / "escape"));
+  EXPECT_FALSE(fs::exists(merged / "records" / "000001.json"));
+  EXPECT_EQ(pipeline::run_dataset(spec, whole).rendered, 1u);
+  EXPECT_EQ(contents(dir / "in" / "whole"), reference);
+}
+
+// A symbolic link planted where the claim's temporary goes is never written through (its
+// target keeps its bytes) and dataset.json is a regular file; a dataset.json that is a link
+// is refused; a record that is a link (to /dev/zero, which would never end) is not trusted.
+TEST(DatasetRun, PlantedLinksAreNeverFollowed) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 2);
+  write_text(dir / "victim.txt", "precious");
+  const fs::path out = dir / "out";
+  fs::create_directories(out);
+  fs::create_symlink(dir / "victim.txt", out / (".dataset.json.claim." + std::to_string(::getpid())));
+  pipeline::DatasetOptions options;
+  options.output_directory = out;
+  EXPECT_TRUE(pipeline::run_dataset(spec, options).manifest_written);
+  EXPECT_EQ(read_text(dir / "victim.txt"), "precious");
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(out / "dataset.json")));
+  const auto reference = contents(out);
+  // A record replaced by a link to /dev/zero: redone, not read.
+  fs::remove(out / "records" / "000000.json");
+  fs::create_symlink("/dev/zero", out / "records" / "000000.json");
+  EXPECT_EQ(pipeline::run_dataset(spec, options).rendered, 1u);
+  EXPECT_EQ(contents(out), reference);
+  // dataset.json as a link to a copy of itself: refused.
+  const fs::path linked = dir / "linked";
+  fs::create_directories(linked);
+  fs::copy_file(out / "dataset.json", dir / "copy.json");
+  fs::create_symlink(dir / "copy.json", linked / "dataset.json");
+  pipeline::DatasetOptions into;
+  into.output_directory = linked;
+  EXPECT_THROW(pipeline::run_dataset(spec, into), eyeray::core::ValidationError);
+}
+
+// A run killed between its claim's temporary and the link leaves that temporary; resuming
+// removes it, so the directory ends as a run that was never killed.
+TEST(DatasetRun, AClaimLeftByAKillIsCleanedOnResume) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 2);
+  pipeline::DatasetOptions options;
+  options.output_directory = dir / "out";
+  pipeline::run_dataset(spec, options);
+  const auto reference = contents(dir / "out");
+  write_text(dir / "out" / ".dataset.json.claim.99999", "{}");
+  pipeline::run_dataset(spec, options);
+  EXPECT_EQ(contents(dir / "out"), reference);
+}
+
 }  // namespace

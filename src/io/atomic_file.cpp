@@ -1,51 +1,75 @@
-// Atomic file writes: temporary name in the target directory, then rename(2).
+// Atomic file writes: the content is made in memory, written to a temporary in the target's
+// directory that is created exclusively and never through a symbolic link (O_CREAT | O_EXCL |
+// O_NOFOLLOW: a link planted under a guessed temporary name in a shared directory is never
+// followed, so no other file is truncated), then renamed over the target (rename(2) replaces
+// a link at the target's name, it does not write through it).
 #include "eyeray/io/atomic_file.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <atomic>
-#include <fstream>
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <functional>
+#include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
-#include <unistd.h>
 
 namespace eyeray::io {
 namespace {
-/// Unique among processes and threads: pid, thread and a per-process counter.
+/// Unique among processes and threads (pid, thread and a per-process counter) and not to be
+/// guessed (64 random bits), so that nobody can plant a file under the name beforehand.
 std::string temporary_suffix() {
   static std::atomic<unsigned long> counter{0};
+  std::random_device entropy;
+  const std::uint64_t random = (std::uint64_t{entropy()} << 32) ^ entropy();
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(random));
   return std::to_string(::getpid()) + "." +
          std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id()) % 1000000) + "." +
-         std::to_string(counter++);
+         std::to_string(counter++) + "." + hex;
 }
 }  // namespace
 
-void write_path_atomically(const std::filesystem::path& path,
-                           const std::function<void(const std::filesystem::path&)>& write) {
-  namespace fs = std::filesystem;
-  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  fs::create_directories(parent);
-  const fs::path temporary = parent / ("." + path.filename().string() + ".tmp." +
-                                       temporary_suffix() + path.extension().string());
-  try {
-    write(temporary);
-    fs::rename(temporary, path);
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove(temporary, ignored);
-    throw;
-  }
-}
-
 void write_file_atomically(const std::filesystem::path& path,
                            const std::function<void(std::ostream&)>& write) {
-  write_path_atomically(path, [&](const std::filesystem::path& temporary) {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(temporary.string() + ": cannot create the file");
-    write(out);
-    out.flush();
-    if (!out) throw std::runtime_error(temporary.string() + ": write failed");
-  });
+  namespace fs = std::filesystem;
+  std::ostringstream content;
+  write(content);
+  if (!content) throw std::runtime_error(path.string() + ": the content could not be made");
+  const std::string bytes = std::move(content).str();
+  const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  fs::create_directories(parent);
+  // A fresh name until one can be created exclusively (a planted file or link takes none).
+  fs::path temporary;
+  int fd = -1;
+  for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
+    std::string name = ".";
+    name.append(path.filename().string()).append(".tmp.").append(temporary_suffix()).append(path.extension().string());
+    temporary = parent / name;
+    fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0 && errno != EEXIST) break;
+  }
+  if (fd < 0) throw std::runtime_error(temporary.string() + ": cannot create the file (" + std::strerror(errno) + ")");
+  bool written = true;
+  for (std::size_t done = 0; done < bytes.size() && written;) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    written = n > 0;
+    if (written) done += static_cast<std::size_t>(n);
+  }
+  written = ::close(fd) == 0 && written;
+  std::error_code ec;
+  if (written) fs::rename(temporary, path, ec);
+  if (!written || ec) {
+    ::unlink(temporary.c_str());
+    throw std::runtime_error(path.string() + ": write failed" + (ec ? " (" + ec.message() + ")" : std::string()));
+  }
 }
 
 void write_text_atomically(const std::filesystem::path& path, std::string_view text) {

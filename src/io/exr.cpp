@@ -1,6 +1,6 @@
-// OpenEXR writing and reading (Imf::OutputFile / Imf::InputFile with FLOAT slices). OpenEXR
-// writes to a file name, so the atomic write goes through io/atomic_file's
-// write_path_atomically (a temporary name in the same directory, then a rename).
+// OpenEXR writing and reading (Imf::OutputFile / Imf::InputFile with FLOAT slices), both
+// through memory streams: the file is encoded in memory and written by io/atomic_file (a
+// temporary created exclusively, then a rename), and read whole before it is decoded.
 #include "eyeray/io/exr.hpp"
 
 #include "eyeray/io/atomic_file.hpp"
@@ -12,6 +12,7 @@
 #include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStdIO.h>
 
 #include <cstdint>
 #include <cstring>
@@ -22,7 +23,6 @@ namespace eyeray::io {
 
 void write_exr(const std::filesystem::path& path, int width, int height,
                const std::vector<ExrPlane>& planes) {
-  namespace fs = std::filesystem;
   if (width <= 0 || height <= 0 || planes.empty())
     throw std::invalid_argument("write_exr: empty image");
   for (std::size_t i = 0; i < planes.size(); ++i)
@@ -32,7 +32,9 @@ void write_exr(const std::filesystem::path& path, int width, int height,
   for (const auto& p : planes)
     if (p.values.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height))
       throw std::invalid_argument("write_exr: plane " + p.name + " does not match the size");
-  write_path_atomically(path, [&](const fs::path& temporary) {
+  // Encoded in memory (OpenEXR's string stream), then written atomically like every file.
+  Imf::StdOSStream encoded;
+  {
     Imf::Header header(width, height);
     header.compression() = Imf::ZIP_COMPRESSION;
     for (const auto& p : planes) header.channels().insert(p.name, Imf::Channel(Imf::FLOAT));
@@ -41,10 +43,11 @@ void write_exr(const std::filesystem::path& path, int width, int height,
       frame.insert(p.name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(p.values.data())),
                                       sizeof(float), sizeof(float) * static_cast<std::size_t>(width)));
     }
-    Imf::OutputFile file(temporary.c_str(), header);
+    Imf::OutputFile file(encoded, header);
     file.setFrameBuffer(frame);
     file.writePixels(height);
-  });
+  }
+  write_text_atomically(path, encoded.str());
 }
 
 namespace {

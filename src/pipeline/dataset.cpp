@@ -4,14 +4,17 @@
 #include "eyeray/pipeline/dataset.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 #include <tuple>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include "eyeray/core/errors.hpp"
@@ -19,6 +22,7 @@
 #include "eyeray/exchange/truth_json.hpp"
 #include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/exr.hpp"
+#include "eyeray/io/input_file.hpp"
 #include "eyeray/io/png.hpp"
 #include "eyeray/pipeline/render_job.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
@@ -258,6 +262,15 @@ Distribution parse_distribution(const Json& value, const std::string& where, sce
     if (!numbers_of(d.offset, o, d.vector)) fail(where + ".offset = " + scene::show(d.offset) + ": must be a number or an array of numbers");
   }
   return d;
+}
+
+std::string index_name(std::uint64_t index, std::uint64_t count);
+
+/// A sample's file of a kind, relative to the dataset directory: the only names a record may
+/// hold (a record is read from a shared directory: anything else, such as "../x", is not
+/// what this program writes).
+std::string sample_file_name(const std::string& kind, const std::string& name) {
+  return directory_of(kind) + "/" + name + extension_of(kind);
 }
 
 std::string index_name(std::uint64_t index, std::uint64_t count) {
@@ -564,24 +577,63 @@ std::string read_bytes(const fs::path& p) {
   return s.str();
 }
 
+/// A file of a dataset directory as this program writes it: a regular file, not a symbolic
+/// link (one planted in a shared directory could name /dev/zero or another's file), of the
+/// size its record gives; nullopt otherwise.
+std::optional<std::string> read_sample_file(const fs::path& p, std::uint64_t bytes) {
+  std::error_code ec;
+  const auto status = fs::symlink_status(p, ec);
+  if (ec || !fs::is_regular_file(status)) return std::nullopt;
+  if (fs::file_size(p, ec) != bytes || ec) return std::nullopt;
+  try {
+    const auto content = io::read_regular_file(p, bytes);
+    return std::string(content.begin(), content.end());
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 /// Creates the directory with its dataset.json, or checks that it holds the same dataset.
 /// The file is made by link(2) from a complete temporary, which fails if another run made it
 /// first: then that one is read and compared (two runs of different specs cannot both win).
 void claim_directory(const fs::path& dir, const Json& identity) {
   const fs::path file = dir / "dataset.json";
   fs::create_directories(dir);
-  if (!fs::exists(file)) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(file, ec))) {
+    // The temporary is created exclusively and never through a link: a symbolic link planted
+    // under its name is removed (the link, not its target) and the creation tried again.
     const fs::path temporary = dir / (".dataset.json.claim." + std::to_string(::getpid()));
-    {
-      std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-      out << identity.dump(2) << "\n";
-      if (!out.flush()) throw std::runtime_error(temporary.string() + ": cannot write");
+    const std::string text = identity.dump(2) + "\n";
+    int fd = -1;
+    for (int attempt = 0; attempt < 2 && fd < 0; ++attempt) {
+      fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+      if (fd < 0 && errno == EEXIST) ::unlink(temporary.c_str());
+    }
+    if (fd < 0) throw std::runtime_error(temporary.string() + ": cannot create (" + std::strerror(errno) + ")");
+    bool written = true;
+    for (std::size_t done = 0; done < text.size() && written;) {
+      const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      written = n > 0;
+      if (written) done += static_cast<std::size_t>(n);
+    }
+    written = ::close(fd) == 0 && written;
+    if (!written) {
+      ::unlink(temporary.c_str());
+      throw std::runtime_error(temporary.string() + ": cannot write");
     }
     const int linked = ::link(temporary.c_str(), file.c_str());
-    std::error_code ignored;
-    fs::remove(temporary, ignored);
+    ::unlink(temporary.c_str());
     if (linked == 0) return;
   }
+  // A run killed between its temporary and the link left the temporary: once dataset.json
+  // stands, every claim temporary is stale (a claimant still at work finds dataset.json and
+  // compares), so they go, and a resumed directory is as if the kill never happened.
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path().filename().string().rfind(".dataset.json.claim.", 0) == 0) ::unlink(entry.path().c_str());
+  if (!fs::is_regular_file(fs::symlink_status(file, ec)))
+    throw core::ValidationError({file.string() + ": not a regular file (a dataset.json is never a link)"});
   const Json existing = scene::read_json_file(file);
   if (existing != identity) {
     const Json diff = Json::diff(existing, identity);
@@ -647,7 +699,7 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
     return std::find(spec.files.begin(), spec.files.end(), kind) != spec.files.end();
   };
   Json files = Json::object();
-  for (const auto& kind : spec.files) files[kind] = directory_of(kind) + "/" + name + extension_of(kind);
+  for (const auto& kind : spec.files) files[kind] = sample_file_name(kind, name);
   if (wants("truth")) {
     Json document = exchange::truth_to_json(truth_scene, d.eye_preset, truth, second ? &*second : nullptr);
     if (renderer->motion()) document["motion"] = motion_truth_document(*renderer->motion(), truth_scene);
@@ -696,17 +748,21 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
 /// size and hash it records.
 bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t count) {
   const fs::path record_file = record_path(dir, index, count);
-  if (!fs::exists(record_file)) return false;
-  Json record;
+  std::error_code ec;
+  if (!fs::is_regular_file(fs::symlink_status(record_file, ec))) return false;
   try {
-    record = Json::parse(read_bytes(record_file));
+    // A record is small: bounded, so that a huge or endless file is not read.
+    const auto record_bytes = io::read_regular_file(record_file, 1u << 20);
+    const Json record = Json::parse(std::string(record_bytes.begin(), record_bytes.end()));
+    const std::string name = index_name(index, count);
     for (const auto& [kind, file] : record.at("files").items()) {
-      const fs::path p = dir / file.get<std::string>();
-      if (!fs::exists(p)) return false;
-      const std::string bytes = read_bytes(p);
-      const auto& check = record.at("checks").at(kind);
-      if (bytes.size() != check.at("bytes").get<std::size_t>() || content_hash(bytes) != check.at("fnv1a64").get<std::string>())
+      // Only the names this program writes (no "../", no absolute path, no other sample's).
+      if (std::find(file_kinds.begin(), file_kinds.end(), kind) == file_kinds.end() ||
+          file.get<std::string>() != sample_file_name(kind, name))
         return false;
+      const auto& check = record.at("checks").at(kind);
+      const auto bytes = read_sample_file(dir / file.get<std::string>(), check.at("bytes").get<std::uint64_t>());
+      if (!bytes || content_hash(*bytes) != check.at("fnv1a64").get<std::string>()) return false;
     }
   } catch (const std::exception&) {
     return false;  // a record that is not what this program writes
@@ -800,20 +856,32 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
     for (const auto& in : inputs)
       if (sample_complete(in, i, count)) holders.push_back(in);
     if (holders.empty()) continue;
-    const Json record = Json::parse(read_bytes(record_path(holders.front(), i, count)));
-    std::vector<std::string> relative{fs::path("records") / record_path(holders.front(), i, count).filename()};
-    // The record's own files, then the record itself (last: the mark of a complete sample).
-    std::vector<std::string> names;
-    for (const auto& [kind, file] : record.at("files").items()) names.push_back(file.get<std::string>());
-    names.push_back(relative.front());
-    for (const auto& name : names) {
-      const std::string bytes = read_bytes(holders.front() / name);
+    // Every file of the sample as it was checked: the names this program writes, regular files
+    // of the sizes and hashes their records give (sample_complete), read again here with the
+    // same bounds, and the same in every holder.
+    const auto record_bytes = read_sample_file(record_path(holders.front(), i, count),
+                                               fs::file_size(record_path(holders.front(), i, count)));
+    if (!record_bytes) continue;
+    const Json record = Json::parse(*record_bytes);
+    const std::string sample = index_name(i, count);
+    std::vector<std::pair<std::string, std::uint64_t>> names;  // relative name, bytes
+    for (const auto& [kind, file] : record.at("files").items()) {
+      if (file.get<std::string>() != sample_file_name(kind, sample))
+        throw core::ValidationError({"dataset merge: " + holders.front().string() + ": the record of sample " + sample +
+                                     " names " + scene::show(file) + ", not a file of its own"});
+      names.emplace_back(file.get<std::string>(), record.at("checks").at(kind).at("bytes").get<std::uint64_t>());
+    }
+    // The record itself last: the mark of a complete sample.
+    names.emplace_back((fs::path("records") / (sample + ".json")).string(), record_bytes->size());
+    for (const auto& [name, size] : names) {
+      const auto bytes = read_sample_file(holders.front() / name, size);
+      if (!bytes) throw core::ValidationError({"dataset merge: " + (holders.front() / name).string() + " changed while merged"});
       for (std::size_t h = 1; h < holders.size(); ++h)
-        if (read_bytes(holders[h] / name) != bytes)
+        if (read_sample_file(holders[h] / name, size) != bytes)
           throw core::ValidationError({"dataset merge: " + name + " differs between " + holders.front().string() +
                                        " and " + holders[h].string()});
       if (fs::weakly_canonical(holders.front() / name) == fs::weakly_canonical(output / name)) continue;
-      io::write_text_atomically(output / name, bytes);
+      io::write_text_atomically(output / name, *bytes);
     }
   }
   write_manifest_if_complete(output, count);
