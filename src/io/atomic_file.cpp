@@ -36,6 +36,27 @@ std::string temporary_suffix() {
 }
 }  // namespace
 
+bool create_file_exclusively(const std::filesystem::path& path, std::string_view bytes) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    if (errno == EEXIST) return false;
+    throw std::runtime_error(path.string() + ": cannot create the file (" + std::strerror(errno) + ")");
+  }
+  bool written = true;
+  for (std::size_t done = 0; done < bytes.size() && written;) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    written = n > 0;
+    if (written) done += static_cast<std::size_t>(n);
+  }
+  written = ::close(fd) == 0 && written;
+  if (!written) {
+    ::unlink(path.c_str());
+    throw std::runtime_error(path.string() + ": write failed");
+  }
+  return true;
+}
+
 void write_file_atomically(const std::filesystem::path& path,
                            const std::function<void(std::ostream&)>& write) {
   namespace fs = std::filesystem;
@@ -47,28 +68,19 @@ void write_file_atomically(const std::filesystem::path& path,
   fs::create_directories(parent);
   // A fresh name until one can be created exclusively (a planted file or link takes none).
   fs::path temporary;
-  int fd = -1;
-  for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
+  bool created = false;
+  for (int attempt = 0; attempt < 16 && !created; ++attempt) {
     std::string name = ".";
     name.append(path.filename().string()).append(".tmp.").append(temporary_suffix()).append(path.extension().string());
     temporary = parent / name;
-    fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-    if (fd < 0 && errno != EEXIST) break;
+    created = create_file_exclusively(temporary, bytes);
   }
-  if (fd < 0) throw std::runtime_error(temporary.string() + ": cannot create the file (" + std::strerror(errno) + ")");
-  bool written = true;
-  for (std::size_t done = 0; done < bytes.size() && written;) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    written = n > 0;
-    if (written) done += static_cast<std::size_t>(n);
-  }
-  written = ::close(fd) == 0 && written;
+  if (!created) throw std::runtime_error(temporary.string() + ": cannot create the file (taken)");
   std::error_code ec;
-  if (written) fs::rename(temporary, path, ec);
-  if (!written || ec) {
+  fs::rename(temporary, path, ec);
+  if (ec) {
     ::unlink(temporary.c_str());
-    throw std::runtime_error(path.string() + ": write failed" + (ec ? " (" + ec.message() + ")" : std::string()));
+    throw std::runtime_error(path.string() + ": write failed (" + ec.message() + ")");
   }
 }
 

@@ -605,23 +605,10 @@ void claim_directory(const fs::path& dir, const Json& identity) {
     // under its name is removed (the link, not its target) and the creation tried again.
     const fs::path temporary = dir / (".dataset.json.claim." + std::to_string(::getpid()));
     const std::string text = identity.dump(2) + "\n";
-    int fd = -1;
-    for (int attempt = 0; attempt < 2 && fd < 0; ++attempt) {
-      fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-      if (fd < 0 && errno == EEXIST) ::unlink(temporary.c_str());
-    }
-    if (fd < 0) throw std::runtime_error(temporary.string() + ": cannot create (" + std::strerror(errno) + ")");
-    bool written = true;
-    for (std::size_t done = 0; done < text.size() && written;) {
-      const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-      if (n < 0 && errno == EINTR) continue;
-      written = n > 0;
-      if (written) done += static_cast<std::size_t>(n);
-    }
-    written = ::close(fd) == 0 && written;
-    if (!written) {
-      ::unlink(temporary.c_str());
-      throw std::runtime_error(temporary.string() + ": cannot write");
+    if (!io::create_file_exclusively(temporary, text)) {
+      ::unlink(temporary.c_str());  // a leftover of this pid, or a planted link: the name, not its target
+      if (!io::create_file_exclusively(temporary, text))
+        throw std::runtime_error(temporary.string() + ": cannot create the file (taken)");
     }
     const int linked = ::link(temporary.c_str(), file.c_str());
     ::unlink(temporary.c_str());

@@ -19,4 +19,9 @@ void write_file_atomically(const std::filesystem::path& path,
 
 void write_text_atomically(const std::filesystem::path& path, std::string_view text);
 
+/// Creates `path` with `bytes`, exclusively and never through a link (O_CREAT | O_EXCL |
+/// O_NOFOLLOW): false when a file or link already has the name. Throws on any other failure,
+/// leaving no file behind.
+bool create_file_exclusively(const std::filesystem::path& path, std::string_view bytes);
+
 }  // namespace eyeray::io
