@@ -4,6 +4,7 @@
 // index, path); the grid's enumeration, lists and ties; refusals that name the field and
 // write nothing; and a dataset made whole, in shards into one directory, in shards merged
 // from several, and after a kill in the middle, byte for byte the same.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -412,6 +413,50 @@ TEST(DatasetRun, AClaimLeftByAKillIsCleanedOnResume) {
   const auto reference = contents(dir / "out");
   write_text(dir / "out" / ".dataset.json.claim.99999", "{}");
   pipeline::run_dataset(spec, options);
+  EXPECT_EQ(contents(dir / "out"), reference);
+}
+
+// Runs on one directory coordinate through each sample's lock: a sample locked by another
+// run (here the test holds its lock, as a live run would) is left to it, its files in flight
+// untouched, and done by the next run once free; the result is the single run's bytes.
+TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 3);
+  pipeline::DatasetOptions whole;
+  whole.output_directory = dir / "whole";
+  pipeline::run_dataset(spec, whole);
+  const auto reference = contents(dir / "whole");
+  pipeline::DatasetOptions options;
+  options.output_directory = dir / "out";
+  // The directory claimed, with sample 1 "in flight" under another run's lock.
+  {
+    pipeline::DatasetOptions none = options;
+    none.shard = {2, 3};  // renders sample 2 only
+    pipeline::run_dataset(spec, none);
+  }
+  const int fd = ::open((dir / "out" / "dataset.json").c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  struct flock lock {};
+  lock.l_type = F_WRLCK;
+  lock.l_whence = SEEK_SET;
+  lock.l_start = static_cast<off_t>(pipeline::sample_lock_offset + 1);
+  lock.l_len = 1;
+  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  fs::create_directories(dir / "out" / "images");
+  write_text(dir / "out" / "images" / ".000001.png.tmp.77.1.0.png", "being written");
+  const auto first = pipeline::run_dataset(spec, options);
+  EXPECT_EQ(first.busy, 1u);
+  EXPECT_EQ(first.rendered, 1u);  // sample 0 (sample 2 was done)
+  EXPECT_FALSE(first.manifest_written);
+  EXPECT_EQ(read_text(dir / "out" / "images" / ".000001.png.tmp.77.1.0.png"), "being written");
+  lock.l_type = F_UNLCK;
+  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  ::close(fd);
+  // Free again (its "run" died): the next run does it, leftovers and all.
+  const auto second = pipeline::run_dataset(spec, options);
+  EXPECT_EQ(second.busy, 0u);
+  EXPECT_EQ(second.rendered, 1u);
+  EXPECT_TRUE(second.manifest_written);
   EXPECT_EQ(contents(dir / "out"), reference);
 }
 

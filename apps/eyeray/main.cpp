@@ -329,7 +329,9 @@ int run_dataset(const DatasetArgs& args) {
   const auto report = pipeline::run_dataset(spec, options);
   std::cerr << "eyeray: dataset " << args.output_directory << ": shard " << options.shard.index << "/"
             << options.shard.count << ": rendered " << report.rendered << ", " << report.already_complete
-            << " already complete, in " << report.seconds << " s ("
+            << " already complete, "
+            << (report.busy > 0 ? std::to_string(report.busy) + " left to another run rendering them, " : std::string())
+            << "in " << report.seconds << " s ("
             << (report.seconds > 0.0 ? report.rendered / report.seconds : 0.0) << " img/s); "
             << (report.manifest_written
                     ? std::string("all ") + std::to_string(spec.count) + " samples complete, manifest.jsonl written"

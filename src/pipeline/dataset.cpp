@@ -788,6 +788,38 @@ std::uint64_t missing_samples(const fs::path& dir, std::uint64_t count) {
   return missing;
 }
 
+/// The samples' locks: Linux open-file-description record locks (F_OFD_SETLK) on bytes of
+/// dataset.json beyond its end, one byte per sample. Unlike classic POSIX record locks they
+/// belong to this descriptor, not the process, so reading dataset.json elsewhere (which opens
+/// and closes it) does not drop them; the kernel drops them when the run dies, however it
+/// dies, so a killed run leaves no stale lock.
+class SampleLocks {
+ public:
+  explicit SampleLocks(const fs::path& dataset_json) : fd_(::open(dataset_json.c_str(), O_RDWR | O_NOFOLLOW | O_CLOEXEC)) {
+    if (fd_ < 0) throw std::runtime_error(dataset_json.string() + ": cannot open for locking (" + std::strerror(errno) + ")");
+  }
+  ~SampleLocks() { ::close(fd_); }
+  SampleLocks(const SampleLocks&) = delete;
+  SampleLocks& operator=(const SampleLocks&) = delete;
+  /// Takes sample `index`'s lock without waiting; false when another run holds it.
+  bool try_lock(std::uint64_t index) { return set(index, F_WRLCK); }
+  void unlock(std::uint64_t index) { set(index, F_UNLCK); }
+
+ private:
+  bool set(std::uint64_t index, short type) {
+    struct flock lock {};
+    lock.l_type = type;
+    lock.l_whence = SEEK_SET;
+    lock.l_start = static_cast<off_t>(sample_lock_offset + index);
+    lock.l_len = 1;
+    lock.l_pid = 0;  // required by F_OFD_SETLK
+    if (::fcntl(fd_, F_OFD_SETLK, &lock) == 0) return true;
+    if (errno == EAGAIN || errno == EACCES) return false;
+    throw std::runtime_error(std::string("dataset.json: cannot lock a sample (") + std::strerror(errno) + ")");
+  }
+  int fd_;
+};
+
 }  // namespace
 
 DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options) {
@@ -806,13 +838,25 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   const auto start = std::chrono::steady_clock::now();
   DatasetProgress progress{0, todo, 0.0};
   if (options.progress) options.progress(progress);
-  for (std::uint64_t i = options.shard.index; i < spec.count && report.rendered < todo; i += options.shard.count) {
+  SampleLocks locks(dir / "dataset.json");
+  for (std::uint64_t i = options.shard.index; i < spec.count && report.rendered + report.busy < todo;
+       i += options.shard.count) {
     if (sample_complete(dir, i, spec.count)) continue;
+    // Under the sample's lock: its leftovers are a dead run's, never a live one's.
+    if (!locks.try_lock(i)) {
+      ++report.busy;
+      continue;
+    }
+    if (sample_complete(dir, i, spec.count)) {  // finished by another run meanwhile
+      locks.unlock(i);
+      continue;
+    }
     const std::string name = index_name(i, spec.count);
     std::error_code ignored;
     fs::remove(record_path(dir, i, spec.count), ignored);  // a record whose files are not all there
     remove_leftovers(dir, spec.files, name);
     render_sample(spec, base, dir, i);
+    locks.unlock(i);
     ++report.rendered;
     progress.done = report.rendered;
     progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

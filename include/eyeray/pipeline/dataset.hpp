@@ -75,6 +75,7 @@ struct DatasetOptions {
 struct DatasetReport {
   std::uint64_t rendered = 0;          ///< samples rendered by this run
   std::uint64_t already_complete = 0;  ///< of this shard, found complete and left alone
+  std::uint64_t busy = 0;              ///< of this shard, being rendered by another run: left to it
   std::uint64_t missing = 0;           ///< of the whole dataset, still incomplete after this run
   bool manifest_written = false;       ///< manifest.jsonl written (every sample complete)
   double seconds = 0.0;
@@ -82,6 +83,11 @@ struct DatasetReport {
 
 /// Renders the shard's incomplete samples into the directory (created; refused when it holds
 /// another dataset), then writes manifest.jsonl when every sample of the dataset is complete.
+/// Runs on one directory coordinate: each sample is rendered under a lock of its own (an
+/// open-file-description record lock on dataset.json, at byte sample_lock_offset + index), so
+/// a second run on the same samples skips those another run is rendering, and never removes
+/// another's files in flight.
+inline constexpr std::uint64_t sample_lock_offset = std::uint64_t{1} << 40;
 DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options);
 
 /// Gathers the complete samples of several directories of one dataset (the same
