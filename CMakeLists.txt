@@ -42,6 +42,19 @@ add_library(eyeray
   src/truth/ground_truth.cpp
   src/scene/json_reader.cpp
   src/scene/parse.cpp
+  src/scene/cross_checks.cpp
+  src/scene/sections/camera.cpp
+  src/scene/sections/eye.cpp
+  src/scene/sections/eyelashes.cpp
+  src/scene/sections/eyelids.cpp
+  src/scene/sections/face.cpp
+  src/scene/sections/head.cpp
+  src/scene/sections/head_mesh.cpp
+  src/scene/sections/leds.cpp
+  src/scene/sections/motion.cpp
+  src/scene/sections/render.cpp
+  src/scene/sections/sensor.cpp
+  src/scene/sections/truth.cpp
   src/scene/build.cpp
   src/scene/motion.cpp
   src/io/atomic_file.cpp

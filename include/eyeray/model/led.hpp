@@ -13,8 +13,11 @@ namespace eyeray::model {
 using core::Vec3;
 
 struct LedParameters {
-  Vec3 position_mm = Vec3::Zero();     ///< centre of the emitting sphere
-  Vec3 aim_direction = Vec3::UnitZ();  ///< unit, world frame
+  /// Centre of the emitting sphere. A scene's default is derived from the camera: 10 mm beside
+  /// the lens, camera.position_mm + 10 camera +x (image right).
+  Vec3 position_mm = Vec3::Zero();
+  /// Unit, world frame. A scene's default is derived: towards the eye's centre.
+  Vec3 aim_direction = Vec3::UnitZ();
   double viewing_angle_deg = 45.0;     ///< full angle at half intensity
   double radius_mm = 1.0;              ///< radius of the emitting sphere
   double radiant_intensity_mw_sr = 5.0;///< on the aim axis

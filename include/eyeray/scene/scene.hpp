@@ -39,7 +39,9 @@ struct HeadPose {
   core::Vec3 position_mm = core::Vec3::Zero();     ///< the head frame's origin in the world
   core::Vec3 rotation_deg = core::Vec3::Zero();    ///< as given: R = Rz Ry Rx
   core::Mat3 rotation_world_from_head = core::Mat3::Identity();
-  core::Vec3 eye_offset_mm = core::Vec3::Zero();   ///< the eye's rotation centre, head frame
+  /// The eye's rotation centre, head frame: by default a right eye's, half of a 62 mm
+  /// interocular distance to the subject's right (-x); a left eye's default is mirrored (+x).
+  core::Vec3 eye_offset_mm = core::Vec3(-31.0, 0.0, 0.0);
   bool both_eyes = false;                          ///< head.eyes = "both": the mirrored second eye too
 };
 
@@ -57,8 +59,31 @@ struct MotionDescription {
   bool moves() const { return eye.moves() || head.moves(); }
 };
 
+/// The camera's inputs that model::CameraParameters does not keep (scene section `camera`), as
+/// given or defaulted, whether or not the intrinsics and pose methods used them.
+struct CameraInputs {
+  double focal_length_mm = 4.0;         ///< methods 2 and 3; with fx_px the camera's focal length is 0 (unknown)
+  double pixel_pitch_um = 3.0;          ///< method 2's square pixel
+  core::Vec3 up = core::Vec3::UnitY();  ///< pose method 1: the image's up direction
+};
+
+/// A scene as parsed: every default is the member initialiser here or in the parameter structs
+/// (docs/scene-format.md's default column, checked by tests/test_scene_defaults.cpp). Defaults
+/// that depend on other fields are resolved by the parser and say so in their struct's
+/// comment: the camera's look-at point and each LED's aim (the eye's centre), the principal
+/// point (the image centre), fx and fy (from focal_length_mm and pixel_pitch_um), each LED's
+/// position (10 mm beside the lens), head.eye_offset_mm's side, the auto-exposure's target.
 struct SceneDescription {
-  model::CameraParameters camera;
+  /// The scene's camera by default: 50 mm in front of the world origin, looking at the eye's
+  /// centre; the intrinsics' fx and fy are derived (see CameraInputs), the principal point is
+  /// the image centre.
+  static model::CameraParameters default_camera() {
+    model::CameraParameters c;
+    c.position_mm = core::Vec3(0.0, 0.0, 50.0);
+    return c;
+  }
+  model::CameraParameters camera = default_camera();
+  CameraInputs camera_inputs;
   bool focus_distance_auto = true;  ///< focus on the corneal apex, resolved when built
   model::EyeParameters eye;
   std::string eye_preset = "legrand";

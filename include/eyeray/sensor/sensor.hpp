@@ -30,7 +30,9 @@ struct SensorParameters {
   std::string preset = "machine_vision_nir";  ///< what the defaults came from
   double exposure_ms = 4.0;
   /// Auto-exposure: the exposure (within [min, max]) whose mean noise-free signal is this many
-  /// digital numbers above the black level; nullopt: exposure_ms as given.
+  /// digital numbers above the black level; nullopt: exposure_ms as given. A scene's
+  /// sensor.auto_exposure without target_dn: a quarter of the ADC's range, 0.25 (2^adc_bits - 1)
+  /// (derived from adc_bits by the parser).
   std::optional<double> auto_exposure_target_dn;
   double auto_exposure_min_ms = 0.01, auto_exposure_max_ms = 100.0;
   double wavelength_nm = 850.0;

@@ -1,0 +1,34 @@
+// Scene section `eyelids` (docs/scene-format.md#eyelids, docs/eyelids.md): the lid shells a gap
+// off the eye, their fissure, openness and gaze coupling; the defaults are model::EyelidParameters'.
+#include "sections.hpp"
+
+namespace eyeray::scene::sections {
+
+model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters& eye, SceneDescription& scene) {
+  model::EyelidParameters p;
+  scene.eyelashes = parse_eyelashes(r.object("eyelashes"));
+  p.gap_mm = r.number("gap_mm", p.gap_mm, {0.0, 3.0, true});
+  const double shell = eye.geometry.eyeball_radius_mm + p.gap_mm;
+  p.fissure_width_mm = r.number("fissure_width_mm", p.fissure_width_mm, {0.0, 2.0 * shell, true, true});
+  p.canthal_tilt_deg = r.number("canthal_tilt_deg", p.canthal_tilt_deg, {-20.0, 20.0});
+  p.upper_height_mm = r.number("upper_height_mm", p.upper_height_mm, {0.0, 12.0});
+  p.lower_height_mm = r.number("lower_height_mm", p.lower_height_mm, {0.0, 12.0});
+  p.closure_depth_mm = r.number("closure_depth_mm", p.closure_depth_mm, {-6.0, 6.0});
+  const bool per_lid = r.has("upper_openness") || r.has("lower_openness");
+  p.upper_openness = r.number("upper_openness", p.upper_openness, {0.0, 1.0});
+  p.lower_openness = r.number("lower_openness", p.lower_openness, {0.0, 1.0});
+  if (const auto closedness = r.optional_number("closedness", {0.0, 1.0})) {
+    if (per_lid) {
+      r.problems().add(r.path_of("closedness") + ": give either closedness or upper_openness/lower_openness, not both");
+    }
+    p.upper_openness = p.lower_openness = 1.0 - *closedness;
+  }
+  p.upper_gaze_gain = r.number("upper_gaze_gain", p.upper_gaze_gain, {0.0, 1.5});
+  p.lower_gaze_gain = r.number("lower_gaze_gain", p.lower_gaze_gain, {0.0, 1.5});
+  p.thickness_mm = r.number("thickness_mm", p.thickness_mm, {0.0, 5.0, true});
+  p.extent_deg = r.number("extent_deg", p.extent_deg, {30.0, 89.0});
+  r.finish();
+  return p;
+}
+
+}  // namespace eyeray::scene::sections
