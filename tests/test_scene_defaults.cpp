@@ -1,0 +1,557 @@
+// The documented defaults against the parser's (docs/scene-format.md, and the sections documented
+// on their own pages: docs/face.md, docs/sensor.md): every row of every table with a default
+// column is read from the markdown, and each default is compared with the value parse_scene
+// resolves for a scene that omits the field, so that the docs and the code cannot drift. The doc is the independent source; a row the test cannot
+// compare is listed here with its reason, and a documented key the test does not know fails.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+#include <unistd.h>
+
+#include "eyeray/scene/scene.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using eyeray::core::Vec3;
+using eyeray::scene::Json;
+using eyeray::scene::SceneDescription;
+
+// ---- the doc's tables ----------------------------------------------------------------------
+
+/// One documented default: the key's full path in the scene ("camera.position_mm", the first
+/// LED for `leds[i]`) and the default cell's text as written.
+struct DocumentedDefault {
+  std::string path;
+  std::string text;
+  std::string type;  ///< the type column ("" when the table has none)
+  int line = 0;
+};
+
+std::vector<std::string> split_row(const std::string& line) {
+  // Cells between unescaped '|' (an escaped "\|" is part of a cell).
+  std::vector<std::string> cells;
+  std::string cell;
+  for (std::size_t i = 1; i < line.size(); ++i) {
+    if (line[i] == '|' && line[i - 1] != '\\') {
+      cells.push_back(cell);
+      cell.clear();
+    } else {
+      cell += line[i];
+    }
+  }
+  for (auto& c : cells) {
+    const auto a = c.find_first_not_of(' '), b = c.find_last_not_of(' ');
+    c = a == std::string::npos ? "" : c.substr(a, b - a + 1);
+  }
+  return cells;
+}
+
+/// The backticked names in a cell, in order.
+std::vector<std::string> backticked(const std::string& cell) {
+  std::vector<std::string> out;
+  static const std::regex code("`([^`]*)`");
+  for (auto it = std::sregex_iterator(cell.begin(), cell.end(), code); it != std::sregex_iterator(); ++it)
+    out.push_back((*it)[1]);
+  return out;
+}
+
+/// Splits "a, b" into its parts (for cells that give one default per key).
+std::vector<std::string> comma_parts(const std::string& text) {
+  std::vector<std::string> parts;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) parts.push_back(part.substr(part.find_first_not_of(' ')));
+  return parts;
+}
+
+/// The tables of the doc's sections: a section is a heading naming a scene path in backticks
+/// ("## `camera`", "### `eye.gaze`", "## `leds[i]`") or "## Top level", or, when `headings` is
+/// given, a heading listed there (its text after the #s -> the section's path). A table counts
+/// when its header has a column starting with `column` ("default"). A header "default (upper,
+/// lower)" gives each key twice, as upper.key and lower.key; a row naming several keys gives
+/// one default per key ("4.5, 5.0") or one for all. Empty cells are left out.
+std::vector<DocumentedDefault> read_documented_defaults(const fs::path& file, const std::string& column = "default",
+                                                        const std::map<std::string, std::string>& headings = {}) {
+  std::ifstream in(file);
+  EXPECT_TRUE(in) << file;
+  std::vector<DocumentedDefault> out;
+  std::optional<std::string> section;
+  std::vector<std::string> header;
+  int default_column = -1, type_column = -1, key_column = -1;
+  bool per_lid = false, in_table = false;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.rfind("#", 0) == 0) {
+      const auto names = backticked(line);
+      const std::string title = line.substr(line.find_first_not_of("# "));
+      if (!headings.empty()) section = headings.contains(title) ? std::optional(headings.at(title)) : std::nullopt;
+      else if (line.find("Top level") != std::string::npos) section = "";
+      else if (!names.empty()) section = std::regex_replace(names.front(), std::regex("\\[i\\]"), "[0]");
+      else section.reset();
+      in_table = false;
+      continue;
+    }
+    if (line.rfind("|", 0) != 0) {
+      in_table = false;
+      continue;
+    }
+    const auto cells = split_row(line);
+    if (!in_table) {  // the header
+      in_table = true;
+      header = cells;
+      default_column = type_column = key_column = -1;
+      for (int c = 0; c < static_cast<int>(cells.size()); ++c) {
+        if (cells[c].rfind(column, 0) == 0) default_column = c;
+        if (cells[c] == "type") type_column = c;
+        if (cells[c] == "key") key_column = c;
+      }
+      per_lid = default_column >= 0 && header[default_column] == "default (upper, lower)";
+      continue;
+    }
+    if (line.rfind("|---", 0) == 0 || !section || default_column < 0 || key_column < 0) continue;
+    EXPECT_EQ(cells.size(), header.size()) << file << ":" << number << ": a row of " << cells.size()
+                                           << " cells in a table of " << header.size() << " columns";
+    if (cells.size() != header.size()) continue;
+    const auto keys = backticked(cells[key_column]);
+    const std::string text = cells[default_column];
+    if (text.empty()) continue;
+    const std::string type = type_column >= 0 ? cells[type_column] : "";
+    const std::string prefix = section->empty() ? "" : *section + ".";
+    if (per_lid) {
+      const auto parts = comma_parts(text);
+      EXPECT_EQ(parts.size(), 2u) << file << ":" << number;
+      for (const auto& key : keys)
+        for (std::size_t k = 0; k < parts.size() && k < 2; ++k)
+          out.push_back({prefix + (k == 0 ? "upper." : "lower.") + key, parts[k], type, number});
+    } else if (keys.size() > 1 && comma_parts(text).size() == keys.size()) {
+      const auto parts = comma_parts(text);
+      for (std::size_t k = 0; k < keys.size(); ++k) out.push_back({prefix + keys[k], parts[k], type, number});
+    } else {
+      for (const auto& key : keys) out.push_back({prefix + key, text, type, number});
+    }
+  }
+  return out;
+}
+
+/// A documented default as JSON, when the cell is a plain value: a JSON value, bare or in
+/// backticks, optionally followed by a parenthesised remark ("0 (the camera's)"); "absent" or
+/// "auto" (null). The doc's minus sign (U+2212) is read as '-'.
+std::optional<Json> literal(const std::string& cell) {
+  const std::string text = std::regex_replace(cell, std::regex("\xE2\x88\x92"), "-");
+  if (text.rfind("absent", 0) == 0 || text == "auto") return Json(nullptr);
+  std::smatch m;
+  std::string value = text;
+  if (std::regex_match(text, m, std::regex("`([^`]*)`( \\(.*\\))?"))) value = m[1];
+  else if (std::regex_match(text, m, std::regex("([^ ]+) \\(.*\\)"))) value = m[1];
+  try {
+    return Json::parse(value);
+  } catch (const Json::exception&) {
+    return std::nullopt;
+  }
+}
+
+// ---- the parser's values -------------------------------------------------------------------
+
+Json vec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+template <typename T>
+Json opt(const std::optional<T>& v) {
+  return v ? Json("present") : Json(nullptr);
+}
+
+using Value = std::function<Json(const SceneDescription&)>;
+
+/// The resolved value of each documented key, read from the SceneDescription.
+const std::map<std::string, Value>& values() {
+  using D = SceneDescription;
+  static const std::map<std::string, Value> table = {
+      // top level: the optional sections
+      {"leds", [](const D& d) { return Json(std::vector<Json>(d.leds.size(), Json::object())); }},
+      {"eyelids", [](const D& d) { return opt(d.eyelids); }},
+      {"face", [](const D& d) { return opt(d.face); }},
+      {"head", [](const D& d) { return opt(d.head); }},
+      {"head_mesh", [](const D& d) { return opt(d.head_mesh); }},
+      {"sensor", [](const D& d) { return opt(d.sensor); }},
+      {"motion", [](const D& d) { return opt(d.motion); }},
+      // head
+      {"head.position_mm", [](const D& d) { return vec(d.head->position_mm); }},
+      {"head.rotation_deg", [](const D& d) { return vec(d.head->rotation_deg); }},
+      {"head.eye_offset_mm", [](const D& d) { return vec(d.head->eye_offset_mm); }},
+      {"head.eyes", [](const D& d) { return Json(d.head->both_eyes ? "both" : "one"); }},
+      // camera
+      {"camera.position_mm", [](const D& d) { return vec(d.camera.position_mm); }},
+      {"camera.look_at_mm",
+       [](const D& d) {
+         // The point on the optical axis (camera +z) as far from the camera as the eye.
+         const auto& c = d.camera;
+         return vec(c.position_mm + (d.eye.position_mm - c.position_mm).norm() * c.rotation_world_from_camera.col(2));
+       }},
+      {"camera.up", [](const D& d) { return vec(d.camera_inputs.up); }},
+      {"camera.resolution_px",
+       [](const D& d) { return Json::array({d.camera.intrinsics.width_px, d.camera.intrinsics.height_px}); }},
+      {"camera.fy_px", [](const D& d) { return Json(d.camera.intrinsics.fy_px); }},
+      {"camera.focal_length_mm", [](const D& d) { return Json(d.camera_inputs.focal_length_mm); }},
+      {"camera.pixel_pitch_um", [](const D& d) { return Json(d.camera_inputs.pixel_pitch_um); }},
+      {"camera.cx_px", [](const D& d) { return Json(d.camera.intrinsics.cx_px); }},
+      {"camera.cy_px", [](const D& d) { return Json(d.camera.intrinsics.cy_px); }},
+      {"camera.distortion", [](const D& d) { return Json(d.camera.intrinsics.distortion); }},
+      {"camera.f_number", [](const D& d) { return Json(d.camera.f_number); }},
+      {"camera.focus_distance_mm",
+       [](const D& d) { return d.focus_distance_auto ? Json(nullptr) : Json(d.camera.focus_distance_mm); }},
+      // eye
+      {"eye.preset", [](const D& d) { return Json(d.eye_preset); }},
+      {"eye.side", [](const D& d) { return Json(d.eye.side == eyeray::model::EyeSide::left ? "left" : "right"); }},
+      {"eye.position_mm", [](const D& d) { return vec(d.eye.position_mm); }},
+      {"eye.eyeball_radius_mm", [](const D& d) { return Json(d.eye.geometry.eyeball_radius_mm); }},
+      {"eye.cornea_radius_mm", [](const D& d) { return Json(d.eye.geometry.cornea_radius_mm); }},
+      {"eye.cornea_centre_offset_mm", [](const D& d) { return Json(d.eye.geometry.cornea_centre_offset_mm); }},
+      {"eye.iris_depth_mm", [](const D& d) { return Json(d.eye.geometry.iris_depth_mm); }},
+      {"eye.iris_radius_mm", [](const D& d) { return Json(d.eye.geometry.iris_radius_mm); }},
+      {"eye.pupil_radius_mm", [](const D& d) { return Json(d.eye.geometry.pupil_radius_mm); }},
+      {"eye.cornea_refractive_index", [](const D& d) { return Json(d.eye.geometry.cornea_refractive_index); }},
+      {"eye.kappa_horizontal_deg", [](const D& d) { return Json(d.eye.kappa_horizontal_deg); }},
+      {"eye.kappa_vertical_deg", [](const D& d) { return Json(d.eye.kappa_vertical_deg); }},
+      {"eye.gaze.horizontal_deg", [](const D& d) { return Json(d.eye.gaze.horizontal_deg); }},
+      {"eye.gaze.vertical_deg", [](const D& d) { return Json(d.eye.gaze.vertical_deg); }},
+      {"eye.gaze.torsion_deg", [](const D& d) { return Json(d.eye.gaze.torsion_deg); }},
+      {"eye.gaze.aim_axis",
+       [](const D& d) { return Json(d.eye.gaze.aim_axis == eyeray::model::GazeAxis::optical ? "optical" : "visual"); }},
+      // leds[0]
+      {"leds[0].position_mm", [](const D& d) { return vec(d.leds.at(0).position_mm); }},
+      {"leds[0].aim_target_mm",
+       [](const D& d) {
+         // The point on the aim axis as far from the LED as the eye.
+         const auto& led = d.leds.at(0);
+         return vec(led.position_mm + (d.eye.position_mm - led.position_mm).norm() * led.aim_direction);
+       }},
+      {"leds[0].viewing_angle_deg", [](const D& d) { return Json(d.leds.at(0).viewing_angle_deg); }},
+      {"leds[0].radius_mm", [](const D& d) { return Json(d.leds.at(0).radius_mm); }},
+      {"leds[0].radiant_intensity_mw_sr", [](const D& d) { return Json(d.leds.at(0).radiant_intensity_mw_sr); }},
+      {"leds[0].wavelength_nm", [](const D& d) { return Json(d.leds.at(0).wavelength_nm); }},
+      // truth
+      {"truth.pupil_contour_points", [](const D& d) { return Json(d.truth.pupil_contour_points); }},
+      {"truth.iris_contour_points", [](const D& d) { return Json(d.truth.iris_contour_points); }},
+      {"truth.limbus_contour_points", [](const D& d) { return Json(d.truth.limbus_contour_points); }},
+      {"truth.eyelid_margin_points", [](const D& d) { return Json(d.truth.eyelid_margin_points); }},
+      {"truth.pupil_area_rings", [](const D& d) { return Json(d.truth.pupil_area_rings); }},
+      {"truth.pupil_area_sectors", [](const D& d) { return Json(d.truth.pupil_area_sectors); }},
+      // render
+      {"render.samples_per_pixel", [](const D& d) { return Json(d.render.samples_per_pixel); }},
+      {"render.shading_samples_per_pixel", [](const D& d) { return Json(d.render.shading_samples_per_pixel); }},
+      {"render.seed", [](const D& d) { return Json(d.render.seed); }},
+      {"render.image_index", [](const D& d) { return Json(d.render.image_index); }},
+      {"render.max_bounces", [](const D& d) { return Json(d.render.max_bounces); }},
+      {"render.depth_of_field", [](const D& d) { return Json(d.render.depth_of_field); }},
+      {"render.background_radiance", [](const D& d) { return Json(d.render.background_radiance); }},
+      {"render.white_radiance", [](const D& d) { return d.white_radiance ? Json(*d.white_radiance) : Json(nullptr); }},
+      {"render.coverage_samples_per_axis", [](const D& d) { return Json(d.render.coverage_samples_per_axis); }},
+      {"render.materials.tear_film_index", [](const D& d) { return Json(d.materials.tear_film_index); }},
+      {"render.materials.sclera_albedo", [](const D& d) { return Json(d.materials.sclera_albedo); }},
+      {"render.materials.iris_albedo", [](const D& d) { return Json(d.materials.iris_albedo); }},
+      {"render.materials.pupil_albedo", [](const D& d) { return Json(d.materials.pupil_albedo); }},
+      {"render.materials.skin_albedo", [](const D& d) { return Json(d.materials.skin_albedo); }},
+      {"render.materials.eyelash_albedo", [](const D& d) { return Json(d.materials.eyelash_albedo); }},
+      {"render.materials.iris_texture", [](const D& d) { return Json(d.materials.iris_texture); }},
+      {"render.materials.iris_texture_seed", [](const D& d) { return Json(d.materials.iris_texture_seed); }},
+      {"render.materials.skin_detail.pore_depth_mm", [](const D& d) { return Json(d.materials.skin_detail.pore_depth_mm); }},
+      {"render.materials.skin_detail.pore_size_mm", [](const D& d) { return Json(d.materials.skin_detail.pore_size_mm); }},
+      {"render.materials.skin_detail.line_depth_mm", [](const D& d) { return Json(d.materials.skin_detail.line_depth_mm); }},
+      {"render.materials.skin_detail.line_spacing_mm",
+       [](const D& d) { return Json(d.materials.skin_detail.line_spacing_mm); }},
+      {"render.materials.skin_detail.seed", [](const D& d) { return Json(d.materials.skin_detail.seed); }},
+      // eyelids
+      {"eyelids.closedness", [](const D& d) { return Json(1.0 - d.eyelids->upper_openness); }},
+      {"eyelids.upper_openness", [](const D& d) { return Json(d.eyelids->upper_openness); }},
+      {"eyelids.lower_openness", [](const D& d) { return Json(d.eyelids->lower_openness); }},
+      {"eyelids.fissure_width_mm", [](const D& d) { return Json(d.eyelids->fissure_width_mm); }},
+      {"eyelids.canthal_tilt_deg", [](const D& d) { return Json(d.eyelids->canthal_tilt_deg); }},
+      {"eyelids.upper_height_mm", [](const D& d) { return Json(d.eyelids->upper_height_mm); }},
+      {"eyelids.lower_height_mm", [](const D& d) { return Json(d.eyelids->lower_height_mm); }},
+      {"eyelids.closure_depth_mm", [](const D& d) { return Json(d.eyelids->closure_depth_mm); }},
+      {"eyelids.upper_gaze_gain", [](const D& d) { return Json(d.eyelids->upper_gaze_gain); }},
+      {"eyelids.lower_gaze_gain", [](const D& d) { return Json(d.eyelids->lower_gaze_gain); }},
+      {"eyelids.gap_mm", [](const D& d) { return Json(d.eyelids->gap_mm); }},
+      {"eyelids.thickness_mm", [](const D& d) { return Json(d.eyelids->thickness_mm); }},
+      {"eyelids.extent_deg", [](const D& d) { return Json(d.eyelids->extent_deg); }},
+      // eyelids.eyelashes
+      {"eyelids.eyelashes.upper.count", [](const D& d) { return Json(d.eyelashes->upper.count); }},
+      {"eyelids.eyelashes.lower.count", [](const D& d) { return Json(d.eyelashes->lower.count); }},
+      {"eyelids.eyelashes.upper.length_mm", [](const D& d) { return Json(d.eyelashes->upper.length_mm); }},
+      {"eyelids.eyelashes.lower.length_mm", [](const D& d) { return Json(d.eyelashes->lower.length_mm); }},
+      {"eyelids.eyelashes.upper.curl_deg", [](const D& d) { return Json(d.eyelashes->upper.curl_deg); }},
+      {"eyelids.eyelashes.lower.curl_deg", [](const D& d) { return Json(d.eyelashes->lower.curl_deg); }},
+      {"eyelids.eyelashes.upper.root_angle_deg", [](const D& d) { return Json(d.eyelashes->upper.root_angle_deg); }},
+      {"eyelids.eyelashes.lower.root_angle_deg", [](const D& d) { return Json(d.eyelashes->lower.root_angle_deg); }},
+      {"eyelids.eyelashes.upper.root_radius_mm", [](const D& d) { return Json(d.eyelashes->upper.root_radius_mm); }},
+      {"eyelids.eyelashes.lower.root_radius_mm", [](const D& d) { return Json(d.eyelashes->lower.root_radius_mm); }},
+      {"eyelids.eyelashes.length_spread", [](const D& d) { return Json(d.eyelashes->length_spread); }},
+      {"eyelids.eyelashes.thickness_spread", [](const D& d) { return Json(d.eyelashes->thickness_spread); }},
+      {"eyelids.eyelashes.curl_spread", [](const D& d) { return Json(d.eyelashes->curl_spread); }},
+      {"eyelids.eyelashes.tip_fraction", [](const D& d) { return Json(d.eyelashes->tip_fraction); }},
+      {"eyelids.eyelashes.angle_spread_deg", [](const D& d) { return Json(d.eyelashes->angle_spread_deg); }},
+      {"eyelids.eyelashes.fan_deg", [](const D& d) { return Json(d.eyelashes->fan_deg); }},
+      {"eyelids.eyelashes.segments", [](const D& d) { return Json(d.eyelashes->segments); }},
+      // face (docs/face.md)
+      {"face.base_depth_mm", [](const D& d) { return Json(d.face->base_depth_mm); }},
+      {"face.brow_height_mm", [](const D& d) { return Json(d.face->brow_height_mm); }},
+      {"face.brow_prominence_mm", [](const D& d) { return Json(d.face->brow_prominence_mm); }},
+      {"face.midline_mm", [](const D& d) { return Json(d.face->midline_mm); }},
+      {"face.nose_bridge_mm", [](const D& d) { return Json(d.face->nose_bridge_mm); }},
+      {"face.cheek_prominence_mm", [](const D& d) { return Json(d.face->cheek_prominence_mm); }},
+      {"face.temple_recess_mm", [](const D& d) { return Json(d.face->temple_recess_mm); }},
+      {"face.junction_up_mm", [](const D& d) { return Json(d.face->junction_up_mm); }},
+      {"face.junction_down_mm", [](const D& d) { return Json(d.face->junction_down_mm); }},
+      {"face.junction_nasal_mm", [](const D& d) { return Json(d.face->junction_nasal_mm); }},
+      {"face.junction_temporal_mm", [](const D& d) { return Json(d.face->junction_temporal_mm); }},
+      {"face.half_width_mm", [](const D& d) { return Json(d.face->half_width_mm); }},
+      {"face.resolution_mm", [](const D& d) { return Json(d.face->resolution_mm); }},
+      {"face.caruncle", [](const D& d) { return Json(d.face->caruncle); }},
+      {"face.head.breadth_mm", [](const D& d) { return Json(d.head_shape->breadth_mm); }},
+      {"face.head.length_mm", [](const D& d) { return Json(d.head_shape->length_mm); }},
+      {"face.head.vertex_mm", [](const D& d) { return Json(d.head_shape->vertex_mm); }},
+      {"face.head.chin_mm", [](const D& d) { return Json(d.head_shape->chin_mm); }},
+      {"face.head.nose_tip_mm", [](const D& d) { return Json(d.head_shape->nose_tip_mm); }},
+      {"face.head.nose_length_mm", [](const D& d) { return Json(d.head_shape->nose_length_mm); }},
+      {"face.head.alar_width_mm", [](const D& d) { return Json(d.head_shape->alar_width_mm); }},
+      {"face.head.mouth_width_mm", [](const D& d) { return Json(d.head_shape->mouth_width_mm); }},
+      {"face.head.neck_radius_mm", [](const D& d) { return Json(d.head_shape->neck_radius_mm); }},
+      {"face.head.resolution_mm", [](const D& d) { return Json(d.head_shape->resolution_mm); }},
+      {"head_mesh.unit_mm", [](const D& d) { return Json(d.head_mesh->unit_mm); }},
+      {"head_mesh.eye_centre", [](const D& d) { return vec(d.head_mesh->eye_centre); }},
+      {"head_mesh.rotation_deg",
+       [](const D& d) {
+         // Angles of R = Rz Ry Rx, read back for a rotation near the identity.
+         const auto& r = d.head_mesh->rotation_world_from_mesh;
+         constexpr double deg = 180.0 / 3.14159265358979323846;
+         return Json::array({std::atan2(r(2, 1), r(2, 2)) * deg, std::asin(-r(2, 0)) * deg, std::atan2(r(1, 0), r(0, 0)) * deg});
+       }},
+      // sensor (docs/sensor.md)
+      {"sensor.preset", [](const D& d) { return Json(d.sensor->preset); }},
+      {"sensor.exposure_ms", [](const D& d) { return Json(d.sensor->exposure_ms); }},
+      {"sensor.auto_exposure",
+       [](const D& d) { return d.sensor->auto_exposure_target_dn ? Json(*d.sensor->auto_exposure_target_dn) : Json(nullptr); }},
+      {"sensor.wavelength_nm", [](const D& d) { return Json(d.sensor->wavelength_nm); }},
+      {"sensor.quantum_efficiency", [](const D& d) { return Json(d.sensor->quantum_efficiency); }},
+      {"sensor.lens_transmittance", [](const D& d) { return Json(d.sensor->lens_transmittance); }},
+      {"sensor.pixel_pitch_um", [](const D& d) { return Json(d.sensor->pixel_pitch_um); }},
+      {"sensor.dark_current_e_per_s", [](const D& d) { return Json(d.sensor->dark_current_e_per_s); }},
+      {"sensor.read_noise_e", [](const D& d) { return Json(d.sensor->read_noise_e); }},
+      {"sensor.dsnu_e", [](const D& d) { return Json(d.sensor->dsnu_e); }},
+      {"sensor.prnu", [](const D& d) { return Json(d.sensor->prnu); }},
+      {"sensor.row_noise_e", [](const D& d) { return Json(d.sensor->row_noise_e); }},
+      {"sensor.full_well_e", [](const D& d) { return Json(d.sensor->full_well_e); }},
+      {"sensor.gain_dn_per_e", [](const D& d) { return Json(d.sensor->gain_dn_per_e); }},
+      {"sensor.black_level_dn", [](const D& d) { return Json(d.sensor->black_level_dn); }},
+      {"sensor.adc_bits", [](const D& d) { return Json(d.sensor->adc_bits); }},
+      {"sensor.vignetting", [](const D& d) { return Json(d.sensor->vignetting); }},
+      {"sensor.camera_seed", [](const D& d) { return Json(d.sensor->camera_seed); }},
+      {"sensor.noise_seed", [](const D& d) { return Json(d.sensor->noise_seed); }},
+      // motion
+      {"motion.face_keys", [](const D& d) { return Json(d.motion->face_keys); }},
+      {"motion.eye.saccade.amplitude_deg", [](const D& d) { return Json(d.motion->eye.saccade->amplitude_deg); }},
+      {"motion.eye.saccade.direction_deg", [](const D& d) { return Json(d.motion->eye.saccade->direction_deg); }},
+      {"motion.eye.saccade.onset_ms", [](const D& d) { return Json(d.motion->eye.saccade->onset_ms); }},
+      {"motion.eye.saccade.duration_ms",
+       [](const D& d) { return Json(d.motion->eye.saccade->resolved_duration_ms()); }},
+      {"motion.eye.horizontal_deg_s", [](const D& d) { return Json(d.motion->eye.horizontal_deg_s); }},
+      {"motion.eye.vertical_deg_s", [](const D& d) { return Json(d.motion->eye.vertical_deg_s); }},
+      {"motion.head.velocity_mm_s", [](const D& d) { return vec(d.motion->head.velocity_mm_s); }},
+      {"motion.head.angular_velocity_deg_s", [](const D& d) { return vec(d.motion->head.angular_velocity_deg_s); }},
+  };
+  return table;
+}
+
+/// A one-triangle OBJ file for the head mesh's defaults.
+fs::path triangle_file() {
+  const fs::path file = fs::temp_directory_path() / ("eyeray_defaults_" + std::to_string(::getpid()) + ".obj");
+  std::ofstream(file) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  return file;
+}
+
+/// The smallest scene in which the field is resolved: its section present with every default
+/// (and what the section needs: lids for the face, both eyes for its head, a lens for the sensor).
+Json scene_for(const std::string& path) {
+  Json d = Json::object();
+  auto starts = [&](const std::string& prefix) { return path.rfind(prefix, 0) == 0; };
+  if (starts("face.")) d["eyelids"] = d["face"] = Json::object();
+  if (starts("face.head.")) {
+    d["head"] = {{"eyes", "both"}};
+    d["face"]["head"] = Json::object();
+  }
+  if (starts("head_mesh.")) d["head_mesh"] = {{"file", triangle_file().string()}};
+  if (starts("sensor.")) {
+    d["camera"] = {{"f_number", 2.0}};
+    d["sensor"] = Json::object();
+  }
+  if (starts("head.")) d["head"] = Json::object();
+  if (starts("leds[0].")) d["leds"] = Json::array({Json::object()});
+  if (starts("eyelids.")) d["eyelids"] = Json::object();
+  if (starts("motion.")) d["motion"] = {{"exposure_ms", 4.0}};
+  if (starts("motion.eye.saccade.")) d["motion"]["eye"] = {{"saccade", Json::object()}};
+  return d;
+}
+
+/// Defaults that depend on other fields: the doc's text as written, and per case a scene and
+/// the value the doc's rule gives there (worked out here, not by the code).
+struct Derived {
+  std::string text;
+  std::vector<std::pair<std::string, Json>> cases;  ///< scene (JSON text), expected value
+};
+
+using DerivedTable = std::map<std::string, Derived>;
+
+const DerivedTable& derived() {
+  static const DerivedTable table = {
+      {"head.eye_offset_mm",
+       {"`[−31, 0, 0]` for a right eye, `[31, 0, 0]` for a left one",
+        {{R"({"head": {}})", Json::array({-31.0, 0.0, 0.0})},
+         {R"({"head": {}, "eye": {"side": "left"}})", Json::array({31.0, 0.0, 0.0})}}}},
+      {"camera.look_at_mm",
+       {"`eye.position_mm`", {{R"({"eye": {"position_mm": [3, -2, 1]}})", Json::array({3.0, -2.0, 1.0})}}}},
+      {"camera.fy_px", {"`fx_px`", {{R"({"camera": {"fx_px": 1500}})", 1500.0}}}},
+      // (W - 1)/2, (H - 1)/2 of a 101 x 51 image.
+      {"camera.cx_px", {"(width − 1)/2", {{R"({"camera": {"resolution_px": [101, 51]}})", 50.0}}}},
+      {"camera.cy_px", {"(height − 1)/2", {{R"({"camera": {"resolution_px": [101, 51]}})", 25.0}}}},
+      // The default camera at (0, 0, 50) looks down -z with +y up: its +x (image right) is world +x.
+      {"leds[0].position_mm",
+       {"10 mm beside the lens: `camera.position_mm` + 10 × camera +x (image right)",
+        {{R"({"leds": [{}]})", Json::array({10.0, 0.0, 50.0})},
+         {R"({"leds": [{}], "camera": {"position_mm": [0, 0, -60], "up": [0, 1, 0]}})", Json::array({-10.0, 0.0, -60.0})}}}},
+      {"leds[0].aim_target_mm",
+       {"`eye.position_mm`", {{R"({"leds": [{}], "eye": {"position_mm": [3, -2, 1]}})", Json::array({3.0, -2.0, 1.0})}}}},
+      // 2.2 A + 21 ms for the default amplitude of 10 deg and for 20 deg.
+      {"motion.eye.saccade.duration_ms",
+       {"main sequence, 2.2 A + 21",
+        {{R"({"motion": {"exposure_ms": 4, "eye": {"saccade": {}}}})", 43.0},
+         {R"({"motion": {"exposure_ms": 4, "eye": {"saccade": {"amplitude_deg": 20}}}})", 65.0}}}},
+  };
+  return table;
+}
+
+/// The webcam preset's column of docs/sensor.md: its gain is rounded there.
+const DerivedTable& derived_webcam() {
+  static const DerivedTable table = {
+      {"sensor.gain_dn_per_e",
+       {"0.0567 (255/4500)", {{R"({"camera": {"f_number": 2}, "sensor": {"preset": "webcam_nir"}})", 255.0 / 4500.0}}}},
+  };
+  return table;
+}
+
+/// Documented defaults that cannot be compared, with the reason.
+const std::map<std::string, std::string>& not_checkable() {
+  static const std::map<std::string, std::string> table = {
+      {"schema", "the format tag is checked, not kept in the description"},
+      {"camera.rotation_world_from_camera", "its default is the look-at pose, checked by camera.look_at_mm and camera.up"},
+  };
+  return table;
+}
+
+bool same(const Json& a, const Json& b) {
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    return std::abs(x - y) <= 1e-12 * std::max(1.0, std::abs(y));
+  }
+  if (a.is_array() && b.is_array()) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (!same(a[i], b[i])) return false;
+    return true;
+  }
+  return a == b;
+}
+
+Json resolved(const std::string& path, const Json& document) {
+  return values().at(path)(eyeray::scene::parse_scene(document));
+}
+
+/// Compares each row with the parser's value (in the row's scene, merged with `patch`); the
+/// rows compared go to `compared`, the sections seen to `sections`.
+void check_rows(const fs::path& doc, const std::vector<DocumentedDefault>& rows, const Json& patch,
+                const DerivedTable& derived_rows, std::set<std::string>& compared, std::set<std::string>& sections) {
+  for (const auto& row : rows) {
+    const std::string where = doc.string() + ":" + std::to_string(row.line) + ": " + row.path + " (" + row.text + ")";
+    sections.insert(row.path.substr(0, row.path.find('.')));
+    if (not_checkable().contains(row.path)) continue;
+    // An object's keys have their own rows; a key without a default (required, or optional
+    // with no value) has nothing to compare.
+    if ((row.type == "object" || row.type.empty()) && row.text != "absent" && !values().contains(row.path)) {
+      EXPECT_NE(row.type, "") << where << ": the test does not know this key";
+      continue;
+    }
+    if (row.text.rfind("–", 0) == 0 || row.text == "required") {
+      EXPECT_FALSE(values().contains(row.path)) << where << ": documented without a default";
+      continue;
+    }
+    if (const auto d = derived_rows.find(row.path); d != derived_rows.end()) {
+      EXPECT_EQ(row.text, d->second.text) << where << ": the derived default's doc changed; update the test's rule";
+      for (const auto& [scene, expected] : d->second.cases) {
+        const Json value = resolved(row.path, Json::parse(scene));
+        EXPECT_TRUE(same(value, expected)) << where << " in " << scene << ": the parser gives " << value.dump()
+                                           << ", the doc's rule " << expected.dump();
+      }
+      compared.insert(row.path);
+      continue;
+    }
+    const auto expected = literal(row.text);
+    ASSERT_TRUE(expected) << where << ": not a value; list it in derived() or not_checkable() with its rule";
+    ASSERT_TRUE(values().contains(row.path)) << where << ": the test does not know this key";
+    Json scene = scene_for(row.path);
+    scene.merge_patch(patch);
+    const Json value = resolved(row.path, scene);
+    EXPECT_TRUE(same(value, *expected)) << where << " in " << scene.dump() << ": the parser gives " << value.dump();
+    compared.insert(row.path);
+  }
+}
+
+TEST(SceneDefaults, EveryDocumentedDefaultIsTheParsers) {
+  const fs::path docs = fs::path(EYERAY_SOURCE_DIR) / "docs";
+  std::set<std::string> sections, compared, webcam, unused;
+  check_rows(docs / "scene-format.md", read_documented_defaults(docs / "scene-format.md"), Json::object(), derived(),
+             compared, sections);
+  // face.md and sensor.md name their sections in prose headings.
+  check_rows(docs / "face.md",
+             read_documented_defaults(docs / "face.md", "default",
+                                      {{"The height field", "face"},
+                                       {"The procedural head", "face.head"},
+                                       {"A user's head mesh", "head_mesh"}}),
+             Json::object(), derived(), compared, sections);
+  const std::map<std::string, std::string> sensor_keys = {{"Keys", "sensor"}};
+  check_rows(docs / "sensor.md", read_documented_defaults(docs / "sensor.md", "default", sensor_keys), Json::object(),
+             derived(), compared, sections);
+  // The second preset's column, in a scene that picks it.
+  check_rows(docs / "sensor.md", read_documented_defaults(docs / "sensor.md", "`webcam_nir`", sensor_keys),
+             {{"sensor", {{"preset", "webcam_nir"}}}}, derived_webcam(), webcam, unused);
+  EXPECT_GE(webcam.size(), 15u) << "webcam_nir defaults compared";
+
+  // The docs were read: every section's table, and most of the keys.
+  for (const std::string s : {"schema", "camera", "eye", "leds[0]", "truth", "render", "eyelids", "head", "motion", "face",
+                              "head_mesh", "sensor"})
+    EXPECT_TRUE(sections.contains(s)) << "no documented defaults of " << s << " found";
+  EXPECT_GE(compared.size(), 150u) << "defaults compared";
+  // Every key the test knows was found in the docs (a key dropped from the docs is noticed).
+  for (const auto& [path, value] : values())
+    EXPECT_TRUE(compared.contains(path)) << path << ": known to the test but no documented default compared";
+  fs::remove(triangle_file());
+}
+
+TEST(SceneDefaults, DocTableReaderSplitsRowsAndValues) {
+  EXPECT_EQ(split_row("| `a` | \\|x\\| ≤ 1 | 4.5, 5.0 |"),
+            (std::vector<std::string>{"`a`", "\\|x\\| ≤ 1", "4.5, 5.0"}));
+  EXPECT_EQ(*literal("`[−31, 0, 0]`"), Json::array({-31, 0, 0}));
+  EXPECT_EQ(*literal("`[]` (no LEDs, no glints)"), Json::array());
+  EXPECT_EQ(*literal("absent (a bare eye)"), Json(nullptr));
+  EXPECT_EQ(*literal("`\"legrand\"`"), Json("legrand"));
+  EXPECT_EQ(*literal("1.3375"), Json(1.3375));
+  EXPECT_FALSE(literal("(width − 1)/2"));
+}
+
+}  // namespace
