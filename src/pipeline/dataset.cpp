@@ -395,6 +395,7 @@ Json sample_parameters(const DatasetSpec& spec, const Json& base_scene, std::uin
 DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) {
   scene::Problems problems;
   scene::ObjectReader root(&document, "", problems);
+  const DatasetSpec defaults;
   DatasetSpec spec;
   spec.document = document;
   const auto schema = root.optional_string("schema");
@@ -403,8 +404,8 @@ DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) 
   if (const auto scene_file = root.optional_string("scene")) spec.scene_file = base_directory / *scene_file;
   else problems.add(root.path_of("scene") + ": required (the base scene file, relative to this file)");
   if (!root.has("count")) problems.add(root.path_of("count") + ": required (the number of samples, an integer in [1, 100000000])");
-  spec.count = static_cast<std::uint64_t>(root.integer("count", 1, 1, 100000000));
-  spec.seed = static_cast<std::uint64_t>(root.integer("seed", 0, 0, 2147483647));
+  spec.count = static_cast<std::uint64_t>(root.integer("count", static_cast<int>(defaults.count), 1, 100000000));
+  spec.seed = static_cast<std::uint64_t>(root.integer("seed", static_cast<int>(defaults.seed), 0, 2147483647));
   std::optional<std::vector<std::string>> files;
   if (const Json* f = root.get("files")) {
     files.emplace();
@@ -518,7 +519,7 @@ DatasetSpec parse_dataset(const Json& document, const fs::path& base_directory) 
   scene::SceneDescription first;
   if (problems.empty()) first = check(evaluate(spec, base, 0), "sample 0: ", true);
   problems.throw_if_any();
-  spec.files = files.value_or(std::vector<std::string>{"image", "labels", "truth"});
+  spec.files = files.value_or(defaults.files);
   if (!files && first.sensor) spec.files.push_back("sensor");
   if (std::find(spec.files.begin(), spec.files.end(), "sensor") != spec.files.end() && !first.sensor)
     throw core::ValidationError({"files: \"sensor\" needs a sensor section in the scene (" + spec.scene_file.string() + ")"});

@@ -35,6 +35,7 @@ std::string frame_name(int k) {
 SequenceSpec parse_sequence(const Json& document, const std::filesystem::path& base_directory) {
   scene::Problems problems;
   scene::ObjectReader root(&document, "", problems);
+  const SequenceSpec defaults;
   SequenceSpec spec;
   const auto schema = root.optional_string("schema");
   if (!schema || *schema != sequence_schema)
@@ -44,7 +45,7 @@ SequenceSpec parse_sequence(const Json& document, const std::filesystem::path& b
   } else {
     problems.add(root.path_of("scene") + ": required (the base scene file, relative to this file)");
   }
-  spec.frames = root.integer("frames", 1, 1, 100000);
+  spec.frames = root.integer("frames", defaults.frames, 1, 100000);
   if (const Json* tracks = root.get("tracks")) {
     if (!tracks->is_object()) {
       problems.add("tracks = " + scene::show(*tracks) + ": must be an object of scene paths to key lists");

@@ -39,9 +39,10 @@ struct DatasetParameter {
 struct DatasetSpec {
   std::filesystem::path scene_file;  ///< resolved against the spec's directory
   scene::Json document;              ///< the spec as given (kept in the output's dataset.json)
-  std::uint64_t count = 1, seed = 0;
+  std::uint64_t count = 1, seed = 0;  ///< count is required in a spec (1 only stands for the absent key)
   /// The files of each sample: of "image", "image16", "radiance", "labels", "truth", "sensor".
-  std::vector<std::string> files;
+  /// Default: these three, and "sensor" when the base scene has a sensor (added by the parser).
+  std::vector<std::string> files{"image", "labels", "truth"};
   /// In the order they are drawn: every parameter after the ones it is tied to.
   std::vector<DatasetParameter> parameters;
 };
