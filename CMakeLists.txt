@@ -87,7 +87,12 @@ eyeray_module(io
   DEPENDS model
   PRIVATE_LIBS PNG::PNG OpenEXR::OpenEXR assimp::assimp)
 eyeray_module(scene
-  SOURCES src/scene/json_reader.cpp src/scene/parse.cpp src/scene/build.cpp src/scene/motion.cpp
+  SOURCES src/scene/json_reader.cpp src/scene/parse.cpp src/scene/cross_checks.cpp
+          src/scene/sections/camera.cpp src/scene/sections/eye.cpp src/scene/sections/eyelashes.cpp
+          src/scene/sections/eyelids.cpp src/scene/sections/face.cpp src/scene/sections/head.cpp
+          src/scene/sections/head_mesh.cpp src/scene/sections/leds.cpp src/scene/sections/motion.cpp
+          src/scene/sections/render.cpp src/scene/sections/sensor.cpp src/scene/sections/truth.cpp
+          src/scene/build.cpp src/scene/motion.cpp
   DEPENDS truth render sensor io
   PUBLIC_LIBS nlohmann_json::nlohmann_json)
 eyeray_module(exchange
