@@ -40,6 +40,7 @@ add_library(eyeray
   src/model/face_geometry.cpp
   src/truth/ellipse.cpp
   src/truth/ground_truth.cpp
+  src/truth/pupil_area.cpp
   src/scene/json_reader.cpp
   src/scene/parse.cpp
   src/scene/build.cpp

@@ -42,6 +42,8 @@ TEST(Face, ClosedEyeShowsNoPupilAndNoGlint) {
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, s.truth, s.face);
   EXPECT_EQ(t.pupil.valid_count, 0);
   EXPECT_FALSE(t.pupil.ellipse.has_value());
+  EXPECT_EQ(t.pupil_area.visible_area_px2, 0.0);
+  EXPECT_GT(t.pupil_area.area_px2, 0.0);
   EXPECT_EQ(t.iris.valid_count, 0);
   for (const auto& g : t.glints) EXPECT_FALSE(g.visible);
   // And the render agrees: no pupil, iris or glint coverage anywhere.
@@ -261,9 +263,44 @@ TEST(Face, VisiblePupilAreaAgreesWithTheCoverage) {
   EXPECT_NEAR(t_bare.pupil_area.visible_fraction, 1.0, 1e-12);
   EXPECT_NEAR(t_bare.pupil_area.area_px2, t.pupil_area.area_px2, 1e-9 * t.pupil_area.area_px2);
   EXPECT_NEAR(rendered_bare, t_bare.pupil_area.area_px2, 0.005 * rendered_bare);
-  EXPECT_NEAR(rendered, t.pupil_area.visible_area_px2, 0.01 * rendered_bare);
+  EXPECT_NEAR(rendered, t.pupil_area.visible_area_px2, 0.002 * rendered_bare);
   EXPECT_GT(t.pupil_area.visible_fraction, 0.2);
   EXPECT_LT(t.pupil_area.visible_fraction, 0.9);
+}
+
+// The visible pupil area (adaptive cells along the occluders' outlines) against the fixed
+// polar grid at 256 x 2048 cells, which shares only the per-point refraction and occlusion
+// tests: they agree within the area's own error estimate plus the grid's (its change from
+// half the resolution; it converges to first order). Lids alone, lids with lashes, and a
+// frontal view whose lashes cross the pupil.
+TEST(Face, VisiblePupilAreaAgreesWithAFineGrid) {
+  const std::string no_lashes = R"("eyelashes": {"upper": {"count": 0}, "lower": {"count": 0}})";
+  const std::string frontal = R"({"camera": {"position_mm": [0, 5, 60], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 6, "pixel_pitch_um": 3},
+    "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [0, 200, 1000]}},
+    "leds": [{"position_mm": [-12, -20, 50], "radius_mm": 0.5}],
+    "eyelids": {"closedness": 0.5}})";
+  int checked = 0;
+  for (const std::string& json : {near_eye(R"({"closedness": 0.45, )" + no_lashes + "}"),
+                                  near_eye(R"({"closedness": 0.45})"), near_eye(R"({"closedness": 0.7})"), frontal}) {
+    const auto s = make(json);
+    const truth::PupilArea a = truth::compute_pupil_area(s.camera, s.eye, s.face, s.truth);
+    const truth::PupilArea fine = truth::compute_pupil_area_grid(s.camera, s.eye, s.face, 256, 2048);
+    const truth::PupilArea half = truth::compute_pupil_area_grid(s.camera, s.eye, s.face, 128, 1024);
+    ASSERT_EQ(a.method, truth::PupilAreaMethod::cells);
+    const double grid_error = std::abs(fine.visible_area_px2 - half.visible_area_px2);
+    EXPECT_NEAR(a.area_px2, fine.area_px2, 1e-5 * a.area_px2);
+    EXPECT_NEAR(a.visible_area_px2, fine.visible_area_px2, a.visible_area_error_px2 + grid_error);
+    // The estimate stays within the tolerance (plus the quadratures' small share).
+    EXPECT_LE(a.visible_area_error_px2, 1.1 * s.truth.pupil_area_tolerance * a.area_px2);
+    EXPECT_GT(a.visible_fraction, 0.05);
+    EXPECT_LT(a.visible_fraction, 0.98);
+    std::cout << "visible " << a.visible_area_px2 << " of " << a.area_px2 << " px^2 (estimated error "
+              << a.visible_area_error_px2 << ", " << a.cells << " cells); grid 256 x 2048: " << fine.visible_area_px2
+              << " (its change from 128 x 1024: " << grid_error << ")\n";
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4);
 }
 
 TEST(Face, VisiblePupilFractionFallsMonotonicallyThroughABlink) {
@@ -386,7 +423,9 @@ TEST(Face, PeriocularSkinHidesNothingTheLidsShow) {
         for (std::size_t i = 0; i < a.pupil.points.size(); ++i)
           EXPECT_EQ(a.pupil.points[i].valid, b.pupil.points[i].valid) << camera << " " << gaze << " " << lids << " point " << i;
         for (std::size_t i = 0; i < a.glints.size(); ++i) EXPECT_EQ(a.glints[i].visible, b.glints[i].visible);
-        EXPECT_NEAR(a.pupil_area.visible_fraction, b.pupil_area.visible_fraction, 1e-12);
+        // Equal within the two areas' error estimates (the skin's outlines can change the cells).
+        EXPECT_NEAR(a.pupil_area.visible_area_px2, b.pupil_area.visible_area_px2,
+                    a.pupil_area.visible_area_error_px2 + b.pupil_area.visible_area_error_px2);
         compared += a.pupil.valid_count;
       }
   EXPECT_GT(compared, 500);

@@ -603,4 +603,64 @@ TEST(Axes, VanishingPointsLieOnTheProjectedAxisLine) {
   }
 }
 
+// The refracted pupil's area from the Fourier series of its contour against an independent
+// computation: the shoelace of 8192 and 16384 contour vertices (a polygon errs by O(N^-2)),
+// Richardson-extrapolated ((4 S_2N - S_N) / 3, O(N^-4): ~1e-14 relative here). The plain
+// shoelace of 64 vertices, for comparison, is off by about 1e-3.
+TEST(PupilArea, ContourAreaConvergesSpectrally) {
+  auto shoelace = [](const EyeScene& s, int n) {
+    const auto c = truth::refracted_pupil_contour(s.camera, s.eye, n);
+    double twice = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const Vec2 &u = *c.points[k].p_img, &v = *c.points[(k + 1) % n].p_img;
+      twice += u.x() * v.y() - u.y() * v.x();
+    }
+    return 0.5 * std::abs(twice);
+  };
+  int checked = 0;
+  for (const auto& [gaze_h, gaze_v] : {std::pair{0.0, 0.0}, {15.0, 5.0}, {-20.0, 10.0}, {25.0, -15.0}})
+    for (const auto& distortion : {std::array<double, 5>{}, std::array<double, 5>{-0.05, 0.01, 0.0, 0.0, 0.0}}) {
+      const EyeScene s = make_setup({8.0, -24.0, 36.0}, {0.0, 0.0, 10.0}, 933.0, distortion, gaze_h, gaze_v);
+      const auto contour = truth::refracted_pupil_contour(s.camera, s.eye, 64);
+      ASSERT_EQ(contour.valid_count, 64);
+      const truth::PupilArea a = truth::compute_pupil_area(s.camera, s.eye, {}, truth::Options{});
+      ASSERT_EQ(a.method, truth::PupilAreaMethod::contour);
+      const double reference = (4.0 * shoelace(s, 16384) - shoelace(s, 8192)) / 3.0;
+      EXPECT_NEAR(a.area_px2, reference, 1e-10 * reference + a.visible_area_error_px2);
+      EXPECT_LE(a.visible_area_error_px2, 1e-9 * reference);
+      EXPECT_EQ(a.visible_area_px2, a.area_px2);
+      EXPECT_EQ(a.visible_fraction, 1.0);
+      const double off_64 = std::abs(shoelace(s, 64) - reference) / reference;
+      EXPECT_GT(off_64, 1e-4);  // why the polygon will not do
+      std::cout << "gaze " << gaze_h << ", " << gaze_v << ": area " << a.area_px2 << " px^2, against the reference "
+                << (a.area_px2 - reference) / reference << " relative; 64-vertex shoelace " << off_64 << "\n";
+      ++checked;
+    }
+  EXPECT_EQ(checked, 8);
+}
+
+// Where part of the refracted pupil has no valid image (seen nearly edge-on, behind the
+// corneal limb), the area falls back to the fixed grid and says so.
+TEST(PupilArea, FallsBackToTheGridWhereThePupilIsPartlyHidden) {
+  int found = 0;
+  for (double gaze_h = 30.0; gaze_h < 90.0 && found < 3; gaze_h += 1.0) {
+    const EyeScene s = make_setup({0.0, 0.0, 60.0}, {0.0, 0.0, 0.0}, 900.0, {}, gaze_h, 0.0);
+    const auto contour = truth::refracted_pupil_contour(s.camera, s.eye, 64);
+    if (contour.valid_count == 64 || contour.valid_count == 0) continue;
+    ++found;
+    const truth::Options options;
+    const truth::PupilArea a = truth::compute_pupil_area(s.camera, s.eye, {}, options);
+    const truth::PupilArea grid =
+        truth::compute_pupil_area_grid(s.camera, s.eye, {}, options.pupil_area_rings, options.pupil_area_sectors);
+    EXPECT_EQ(a.method, truth::PupilAreaMethod::grid);
+    EXPECT_EQ(a.area_px2, grid.area_px2);
+    EXPECT_EQ(a.visible_area_px2, grid.visible_area_px2);
+    EXPECT_EQ(a.visible_area_error_px2, -1.0);
+    EXPECT_GT(a.area_px2, 0.0);
+    std::cout << "gaze " << gaze_h << " deg: " << contour.valid_count << " of 64 contour points valid, grid area "
+              << a.area_px2 << " px^2\n";
+  }
+  EXPECT_EQ(found, 3);
+}
+
 }  // namespace

@@ -12,6 +12,16 @@ using core::Vec3;
 
 json vec(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 json vec(const Vec2& v) { return json::array({v.x(), v.y()}); }
+const char* pupil_area_method_name(truth::PupilAreaMethod m) {
+  switch (m) {
+    case truth::PupilAreaMethod::none: return "none";
+    case truth::PupilAreaMethod::contour: return "contour";
+    case truth::PupilAreaMethod::cells: return "cells";
+    case truth::PupilAreaMethod::grid: return "grid";
+  }
+  return "none";
+}
+
 json opt(const std::optional<Vec2>& v) { return v ? vec(*v) : json(nullptr); }
 json mat(const core::Mat3& m) {
   json rows = json::array();
@@ -182,8 +192,9 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
   j["pupil"]["area"] = {{"area_px2", t.pupil_area.area_px2},
                         {"visible_area_px2", t.pupil_area.visible_area_px2},
                         {"visible_fraction", t.pupil_area.visible_fraction},
-                        {"cells", t.pupil_area.cells},
-                        {"cells_used", t.pupil_area.cells_used}};
+                        {"visible_area_error_px2", t.pupil_area.visible_area_error_px2},
+                        {"method", pupil_area_method_name(t.pupil_area.method)},
+                        {"cells", t.pupil_area.cells}};
   j["iris"] = contour_json(t.iris, g.iris_radius_mm);
   j["limbus"] = contour_json(t.limbus, g.limbus_radius_mm());
   json glints = json::array();

@@ -662,6 +662,7 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
       problems.add(truth.path_of(key) + " = " + std::to_string(value) + ": must be " + off_or_range);
   }
   scene.truth.eyelid_margin_points = truth.integer("eyelid_margin_points", 64, 2, 100000);
+  scene.truth.pupil_area_tolerance = truth.number("pupil_area_tolerance", scene.truth.pupil_area_tolerance, {1e-6, 0.1});
   scene.truth.pupil_area_rings = truth.integer("pupil_area_rings", 48, 0, 4096, "an integer, 0 (off) or in [1, 4096]");
   scene.truth.pupil_area_sectors = truth.integer("pupil_area_sectors", 256, 3, 65536);
   if (static_cast<long long>(scene.truth.pupil_area_rings) * scene.truth.pupil_area_sectors > 1000000)

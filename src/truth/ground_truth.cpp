@@ -9,9 +9,12 @@
 #include <limits>
 
 #include "eyeray/model/sphere_paths.hpp"
+#include "indexed_face.hpp"
 
 namespace eyeray::truth {
 namespace {
+
+using detail::IndexedFace;
 
 /// The cornea proper: the cap of the corneal sphere inside the limbus. A limbus point p
 /// relative to the corneal centre has cos(angle from the optical axis) = (z_l - d) / r.
@@ -228,42 +231,6 @@ bool segment_hits_face(const Vec3& a, const Vec3& b, const model::Face& face) {
 
 namespace {
 
-/// The face with its meshes indexed, for many queries.
-struct IndexedFace {
-  explicit IndexedFace(const model::Face& f, const std::vector<const model::Eye*>& others = {})
-      : face(f), index(f.meshes), other_eyes(others) {
-    // A ball around each hair (its points' centroid, reaching every swept sphere).
-    for (const auto& hair : f.hairs) {
-      Vec3 c = Vec3::Zero();
-      for (const auto& p : hair.points) c += p / static_cast<double>(hair.points.size());
-      double r = 0.0;
-      for (std::size_t i = 0; i < hair.points.size(); ++i) r = std::max(r, (hair.points[i] - c).norm() + hair.radii_mm[i]);
-      hair_balls.push_back({c, r});
-    }
-  }
-  const model::Face& face;
-  model::MeshIndex index;
-  std::vector<const model::Eye*> other_eyes;
-  std::vector<std::pair<Vec3, double>> hair_balls;
-  bool segment_hits(const Vec3& a, const Vec3& b) const {
-    for (const model::Eye* e : other_eyes)
-      if (core::segment_enters_sphere(a, b, e->eyeball_centre_world(), e->geometry().eyeball_radius_mm) ||
-          core::segment_enters_sphere(a, b, e->cornea_centre_world(), e->geometry().cornea_radius_mm))
-        return true;
-    if (index.first_hit(a, b - a, 1e-9, 1.0 - 1e-9) < 1.0 - 1e-9) return true;
-    const Vec3 ab = b - a;
-    const double len2 = ab.squaredNorm();
-    for (std::size_t h = 0; h < face.hairs.size(); ++h) {
-      // Skip hairs whose ball the segment misses.
-      const auto& [c, r] = hair_balls[h];
-      const double s = len2 > 0.0 ? std::clamp((c - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-      if ((a + s * ab - c).squaredNorm() > r * r) continue;
-      if (model::segment_hits_hair(a, b, face.hairs[h])) return true;
-    }
-    return false;
-  }
-};
-
 /// Whether the pinhole ray through pixel p_img meets the face's meshes before the eye (the
 /// union of the eyeball's and the cornea's balls, whose surface is sclera and cornea); false
 /// when it meets neither or the pixel has no ray. Hairs are not part of the lid's edge.
@@ -347,57 +314,6 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
   return out;
 }
 
-namespace {
-
-/// The visible pupil area against an index of the occluders built once (see below).
-PupilArea pupil_area_with(const model::Camera& camera, const model::Eye& eye, const IndexedFace& indexed, int rings,
-                          int sectors) {
-  PupilArea out;
-  if (rings < 1 || sectors < 3) return out;
-  const auto& g = eye.geometry();
-  const double z = g.iris_plane_z_mm();
-  // Images of the grid's corners: ring i at radius R i / rings, sector j at angle 2 pi j / sectors.
-  std::vector<std::optional<Vec2>> corner((rings + 1) * sectors);
-  for (int i = 0; i <= rings; ++i)
-    for (int j = 0; j < sectors; ++j) {
-      const ContourPoint cp = image_through_cornea(camera, eye,
-                                                   eye.circle_point_eye(g.pupil_radius_mm * i / rings, z, 2.0 * core::pi * j / sectors));
-      if (cp.valid) corner[i * sectors + j] = cp.p_img;
-    }
-  for (int i = 0; i < rings; ++i)
-    for (int j = 0; j < sectors; ++j) {
-      ++out.cells;
-      const int j1 = (j + 1) % sectors;
-      const std::optional<Vec2> q[4] = {corner[i * sectors + j], corner[(i + 1) * sectors + j],
-                                        corner[(i + 1) * sectors + j1], corner[i * sectors + j1]};
-      if (!q[0] || !q[1] || !q[2] || !q[3]) continue;
-      double twice = 0.0;
-      for (int k = 0; k < 4; ++k) {
-        const Vec2 &u = *q[k], &v = *q[(k + 1) % 4];
-        twice += u.x() * v.y() - u.y() * v.x();
-      }
-      const double area = 0.5 * std::abs(twice);
-      // The cell's centre (by area on the disc: radius sqrt of the ring's mean square).
-      const double r = g.pupil_radius_mm * std::sqrt(0.5 * (i * i + (i + 1) * (i + 1))) / rings;
-      const ContourPoint centre =
-          image_through_cornea(camera, eye, eye.circle_point_eye(r, z, 2.0 * core::pi * (j + 0.5) / sectors));
-      ++out.cells_used;
-      out.area_px2 += area;
-      if (centre.valid && !indexed.segment_hits(centre.surface_world, camera.position_world()))
-        out.visible_area_px2 += area;
-    }
-  out.visible_fraction = out.area_px2 > 0.0 ? out.visible_area_px2 / out.area_px2 : 0.0;
-  return out;
-}
-
-}  // namespace
-
-PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
-                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes) {
-  if (rings < 1 || sectors < 3) return {};
-  return pupil_area_with(camera, eye, IndexedFace(face, other_eyes), rings, sectors);
-}
-
 GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& eye,
                                  const std::vector<model::Led>& leds, const Options& options,
                                  const model::Face& face, const model::Eyelids* eyelids,
@@ -463,8 +379,7 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
       gl.visible = gl.visible && gl.unoccluded_by_face;
     }
   }
-  if (options.pupil_area_rings > 0)
-    t.pupil_area = pupil_area_with(camera, eye, indexed, options.pupil_area_rings, options.pupil_area_sectors);
+  if (options.pupil_area_rings > 0) t.pupil_area = detail::pupil_area_with(camera, eye, indexed, options);
   if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points, other_eyes);
   return t;
 }

@@ -25,7 +25,13 @@ struct Options {
   int iris_contour_points = 64;
   int limbus_contour_points = 64;
   int eyelid_margin_points = 64;   ///< per lid, along the margin between the canthi
-  int pupil_area_rings = 48;       ///< polar grid on the pupil disc for its visible area
+  /// The visible pupil area's error bound, relative to the refracted pupil's area: the
+  /// adaptive cells are refined until the cells still crossed by an occluder's outline sum to
+  /// at most this fraction of the area (see PupilArea).
+  double pupil_area_tolerance = 1e-3;
+  /// The fallback polar grid on the pupil disc (used only when part of the refracted pupil has
+  /// no valid image, see PupilArea); rings = 0 switches the pupil area off.
+  int pupil_area_rings = 48;
   int pupil_area_sectors = 256;
 };
 
@@ -94,15 +100,42 @@ struct Glint {
   std::optional<Ellipse> image_ellipse;
 };
 
-/// The refracted pupil's area in the image, and how much of it the face leaves visible:
-/// the pupil disc cut into a polar grid of cells, each cell's corners imaged through the
-/// cornea, its image area by the shoelace formula, visible when its centre is (valid and not
-/// hidden by the face). Cells with a corner that has no valid image are left out of both.
+/// How a PupilArea was computed.
+enum class PupilAreaMethod {
+  none,      ///< switched off (truth.pupil_area_rings = 0)
+  contour,   ///< no occluder outline crosses the pupil: the contour's spectral area, all visible or all hidden
+  cells,     ///< the contour's area minus the hidden part, from adaptive cells along the occluders' outlines
+  grid,      ///< fallback: part of the refracted pupil has no valid image; the fixed polar grid
+};
+
+/// The refracted pupil's area in the image, and how much of it the face (and any other eye)
+/// leaves visible.
+/// - area_px2: the area inside the refracted pupil contour, from the Fourier series of the
+///   contour sampled at N equal angles (N doubled from 16 until two successive areas agree to
+///   1e-9 relative; exponentially convergent for this smooth closed curve).
+/// - visible_area_px2: area_px2 minus the hidden part. The hidden state of a pupil point (its
+///   segment to the camera meets an occluder) changes only across the image of an occluder's
+///   outline (a mesh's silhouette and open edges, a hair's rim, another eye's ball's rim), so
+///   a cell of the pupil disc that no outline can cross (a conservative test) is all as its
+///   centre. A cell crossed by one outline is split by that outline's side function
+///   (biquadratic through the cell's 3 x 3 samples), each side's state from an exact test;
+///   one crossed by more (where outlines meet) is Simpson's rule on its samples' states. The
+///   cell of largest estimated error is split in four until the errors sum to at most
+///   Options::pupil_area_tolerance x area_px2.
+/// - visible_area_error_px2: that error estimate (cells where outlines meet count whole, one
+///   outline's cells the change on splitting or against a bilinear interpolant) plus the
+///   cells' quadrature error against area_px2 and the contour's; 0 when nothing crosses the
+///   pupil. An estimate, not a proof: 18 to 200 times the actual error in the tests. With the
+///   grid fallback: -1 (not known).
+/// Cells are in the pupil disc's polar coordinates, imaged through the cornea; a cell's area
+/// is Green's formula along its four edges, each a parabola through its ends and midpoint.
 struct PupilArea {
   double area_px2 = 0.0;          ///< refracted pupil, ignoring the face
-  double visible_area_px2 = 0.0;  ///< the part not hidden by lids or lashes
+  double visible_area_px2 = 0.0;  ///< the part not hidden by lids, lashes, skin or other eyes
   double visible_fraction = 0.0;  ///< visible / area (0 when the area is 0)
-  int cells = 0, cells_used = 0;
+  double visible_area_error_px2 = 0.0;
+  PupilAreaMethod method = PupilAreaMethod::none;
+  int cells = 0;                  ///< cells evaluated (adaptive or grid)
 };
 
 /// One point of a lid margin's image: where, along the image line from a point on the lid
@@ -179,9 +212,16 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
                                  const model::Eyelids& eyelids, const model::Face& face, int points_per_margin,
                                  const std::vector<const model::Eye*>& other_eyes = {});
 
-/// The pupil's refracted area and its visible part (see PupilArea).
+/// The pupil's refracted area and its visible part (see PupilArea), as in the ground truth.
 PupilArea compute_pupil_area(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
-                             int rings, int sectors, const std::vector<const model::Eye*>& other_eyes = {});
+                             const Options& options, const std::vector<const model::Eye*>& other_eyes = {});
+
+/// The same from a fixed polar grid on the pupil disc (rings x sectors cells): each cell's
+/// corners imaged through the cornea, its area by the shoelace formula, visible when its
+/// centre is (valid and not hidden); cells with a corner that has no valid image are left
+/// out of both. The fallback of compute_pupil_area, and at high resolution its reference.
+PupilArea compute_pupil_area_grid(const model::Camera& camera, const model::Eye& eye, const model::Face& face,
+                                  int rings, int sectors, const std::vector<const model::Eye*>& other_eyes = {});
 
 /// Whether the segment from a to b crosses any triangle of the meshes (its end points
 /// excluded by 1e-9 of its length).
