@@ -493,7 +493,10 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
       const bool known = (cell.hidden_positive >= 0 || positive == 0.0) && (cell.hidden_negative >= 0 || positive == 1.0);
       if (known) {
         cell.interpolated = true;
-        const double hidden_fraction = (cell.hidden_positive == 1 ? positive : 0.0) + (cell.hidden_negative == 1 ? 1.0 - positive : 0.0);
+        const double hidden_fraction = cell.hidden_positive == cell.hidden_negative ? (cell.hidden_positive == 1 ? 1.0 : 0.0)
+                                       : cell.hidden_positive == 1                 ? positive
+                                       : cell.hidden_negative == 1                 ? 1.0 - positive
+                                                                                   : 0.0;
         // The error: the biquadratic's hidden part against the bilinear's (the lower order's
         // error, an over-estimate of the higher's); none when both sides are alike.
         cell.error_px2 = cell.hidden_positive == cell.hidden_negative
@@ -505,13 +508,18 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
     cell.error_px2 = cell.area_px2;  // a first-order estimate: at worst the whole cell
     constexpr double simpson[3] = {1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0};
     double sum = 0.0;
+    int count = 0;
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b)
-        if (hidden(cell.s[3 * a + b])) sum += simpson[a] * simpson[b];
-    return cell.area_px2 * sum;
+        if (hidden(cell.s[3 * a + b])) {
+          sum += simpson[a] * simpson[b];
+          ++count;
+        }
+    return count == 9 ? cell.area_px2 : cell.area_px2 * sum;  // exactly all when all are hidden
   };
   double hidden_px2 = 0.0, cells_px2 = 0.0;  // of the cells no outline crosses; of all cells
-  double crossed_hidden_px2 = 0.0, crossed_error_px2 = 0.0;
+  double resolved_visible_px2 = 0.0, resolved_px2 = 0.0;  // sums that only grow, of the former
+  double crossed_error_px2 = 0.0;
   auto larger_error = [](const Cell& a, const Cell& b) { return a.error_px2 < b.error_px2; };
   std::vector<Cell> crossed;  // a heap, largest error first
   bool invalid = false;
@@ -544,14 +552,18 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
       const double bound = hair.reach_mm * b.half_angle_rad;
       if (gap_lo <= bound && gap_hi >= -bound) {
         cell.hairs.push_back(i);
-        // Wider than the hair: it may pass between the samples (half the cell apart).
-        cell.coarse = cell.coarse || b.half_angle_rad > 4.0 * hair.inner_half_angle_rad;
+        // Wider than the hair: it could pass between the samples. At most twice its half-width
+        // (with the bounds' 25 % margin), the samples, half a cell apart, are nearer each
+        // other than its width, so one of them falls in it.
+        cell.coarse = cell.coarse || b.half_angle_rad > 2.0 * hair.inner_half_angle_rad;
       }
     }
     for (const int i : parent ? parent->cones : all_cones)
       if (crosses(outlines->cones[i], b)) cell.cones.push_back(i);
     if (cell.segments.empty() && cell.hairs.empty() && cell.cones.empty()) {
       if (hidden(cell.s[4])) hidden_px2 += cell.area_px2;
+      else resolved_visible_px2 += cell.area_px2;
+      resolved_px2 += cell.area_px2;
       return false;
     }
     if (parent && parent->interpolated) {
@@ -563,7 +575,6 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
     return true;
   };
   auto push = [&](Cell&& cell) {
-    crossed_hidden_px2 += cell.hidden_px2;
     crossed_error_px2 += cell.error_px2;
     crossed.push_back(std::move(cell));
     std::push_heap(crossed.begin(), crossed.end(), larger_error);
@@ -591,7 +602,6 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
     std::pop_heap(crossed.begin(), crossed.end(), larger_error);
     const Cell parent = std::move(crossed.back());
     crossed.pop_back();
-    crossed_hidden_px2 -= parent.hidden_px2;
     crossed_error_px2 -= parent.error_px2;
     cells_px2 -= parent.area_px2;
     // The parent's 3 x 3 samples are every other one of the children's 5 x 5.
@@ -632,8 +642,13 @@ std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model:
   // The hidden share of the cells, applied to the contour's area: all hidden gives exactly 0
   // and all visible exactly area_px2 (the cells' sum differs from the contour's area by their
   // quadrature error, ~1e-5 relative).
-  const double hidden_share = std::clamp((hidden_px2 + crossed_hidden_px2) / cells_px2, 0.0, 1.0);
-  out.visible_area_px2 = out.area_px2 * (1.0 - hidden_share);
+  // quadrature error, ~1e-5 relative). Summed afresh, without the running sums' cancellations.
+  double visible_px2 = resolved_visible_px2, total_px2 = resolved_px2;
+  for (const auto& c : crossed) {
+    visible_px2 += c.area_px2 - c.hidden_px2;
+    total_px2 += c.area_px2;
+  }
+  out.visible_area_px2 = total_px2 > 0.0 ? out.area_px2 * std::clamp(visible_px2 / total_px2, 0.0, 1.0) : 0.0;
   out.visible_fraction = out.area_px2 > 0.0 ? out.visible_area_px2 / out.area_px2 : 0.0;
   // Plus the cells' quadrature error, estimated by their sum against the contour's area (it
   // bounds that of the share).

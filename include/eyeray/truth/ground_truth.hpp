@@ -125,7 +125,7 @@ enum class PupilAreaMethod {
 /// - visible_area_error_px2: that error estimate (cells where outlines meet count whole, one
 ///   outline's cells the change on splitting or against a bilinear interpolant) plus the
 ///   cells' quadrature error against area_px2 and the contour's; 0 when nothing crosses the
-///   pupil. An estimate, not a proof: 18 to 200 times the actual error in the tests. With the
+///   pupil. An estimate, not a proof: 30 to 400 times the actual error in the tests. With the
 ///   grid fallback: -1 (not known).
 /// Cells are in the pupil disc's polar coordinates, imaged through the cornea; a cell's area
 /// is Green's formula along its four edges, each a parabola through its ends and midpoint.
