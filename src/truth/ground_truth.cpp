@@ -379,7 +379,7 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
       gl.visible = gl.visible && gl.unoccluded_by_face;
     }
   }
-  if (options.pupil_area_rings > 0) t.pupil_area = detail::pupil_area_with(camera, eye, indexed, options);
+  if (options.pupil_area_rings > 0) t.pupil_area = detail::pupil_area_with(camera, eye, indexed, options, &t.pupil);
   if (eyelids) t.eyelids = compute_eyelid_truth(camera, eye, *eyelids, face, options.eyelid_margin_points, other_eyes);
   return t;
 }

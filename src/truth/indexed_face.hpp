@@ -52,8 +52,10 @@ struct IndexedFace {
   }
 };
 
-/// The visible pupil area against occluders indexed once (pupil_area.cpp).
+/// The visible pupil area against occluders indexed once (pupil_area.cpp). `pupil`: the
+/// refracted pupil contour when already computed (its points at equal angles from 0 serve as
+/// the area's first contour samples), or null.
 PupilArea pupil_area_with(const model::Camera& camera, const model::Eye& eye, const IndexedFace& indexed,
-                          const Options& options);
+                          const Options& options, const Contour* pupil = nullptr);
 
 }  // namespace eyeray::truth::detail

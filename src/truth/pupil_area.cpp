@@ -86,16 +86,45 @@ struct ContourArea {
   double area_px2 = 0.0, error_px2 = 0.0;
   std::vector<Sample> samples;
 };
-std::optional<ContourArea> contour_area(const model::Camera& camera, const model::Eye& eye) {
+std::optional<ContourArea> contour_area(const model::Camera& camera, const model::Eye& eye, const Contour* pupil) {
   const double r = eye.geometry().pupil_radius_mm;
   ContourArea out;
   std::vector<Vec2> p_img;
   double previous = -1.0;
-  for (int n = 16; n <= 4096; n *= 2) {
-    // Keep the samples already taken (the even ones of the finer set).
+  int first = 16;
+  // The truth's own pupil contour, when it has an even count >= 16 (its points are at angles
+  // 2 pi k / N from 0, as here): its samples with the eye's own checks (the face's are
+  // applied to `valid` later), so the bare eye's area costs no further refraction.
+  const int given = pupil ? static_cast<int>(pupil->points.size()) : 0;
+  std::vector<Sample> given_samples;
+  if (given >= 16 && given % 2 == 0 && given <= 4096) {
+    for (const ContourPoint& cp : pupil->points) {
+      Sample s;
+      s.valid = cp.path_found && cp.front_facing && cp.inside_limbus && cp.unoccluded && cp.in_front_of_camera &&
+                cp.p_img.has_value();
+      if (!s.valid) return std::nullopt;
+      s.p_img = *cp.p_img;
+      s.surface_world = cp.surface_world;
+      const Vec3 p_cam = camera.to_camera(cp.surface_world);
+      s.m_cam = Vec2(p_cam.x() / p_cam.z(), p_cam.y() / p_cam.z());
+      out.samples.push_back(s);
+    }
+    // Its even half first, for the error estimate.
+    std::vector<Sample> half;
+    for (int j = 0; j < given; j += 2) half.push_back(out.samples[j]);
+    for (const auto& s : half) p_img.push_back(s.p_img);
+    previous = fourier_area(p_img);
+    given_samples = std::move(out.samples);
+    out.samples = std::move(half);
+    first = given;
+  }
+  for (int n = first; n <= 4096; n *= 2) {
+    // Keep the samples already taken (the even ones of the finer set, or all given).
     std::vector<Sample> finer(n);
     for (int j = 0; j < n; ++j) {
-      finer[j] = (j % 2 == 0 && !out.samples.empty()) ? out.samples[j / 2] : sample_disc(camera, eye, r, 2.0 * core::pi * j / n);
+      finer[j] = n == given && !given_samples.empty() ? given_samples[j]
+                 : (j % 2 == 0 && !out.samples.empty()) ? out.samples[j / 2]
+                                                        : sample_disc(camera, eye, r, 2.0 * core::pi * j / n);
       if (!finer[j].valid) return std::nullopt;
     }
     out.samples = std::move(finer);
@@ -393,12 +422,18 @@ double positive_fraction(const std::array<double, 9>& f, double r0, double r1, b
 
 /// The visible area by adaptive cells (see PupilArea); none when a sample has no valid image.
 std::optional<PupilArea> adaptive_area(const model::Camera& camera, const model::Eye& eye, const IndexedFace& indexed,
-                                       const Options& options) {
-  const auto contour = contour_area(camera, eye);
+                                       const Options& options, const Contour* pupil_contour) {
+  const auto contour = contour_area(camera, eye, pupil_contour);
   if (!contour) return std::nullopt;
   PupilArea out;
   out.area_px2 = contour->area_px2;
   out.visible_area_error_px2 = contour->error_px2;
+  if (indexed.face.empty() && indexed.other_eyes.empty()) {
+    out.method = PupilAreaMethod::contour;  // nothing can hide it
+    out.visible_area_px2 = out.area_px2;
+    out.visible_fraction = out.area_px2 > 0.0 ? 1.0 : 0.0;
+    return out;
+  }
   const double r_pupil = eye.geometry().pupil_radius_mm;
   Sample centre = sample_disc(camera, eye, 0.0, 0.0);
   if (!centre.valid) return std::nullopt;
@@ -697,9 +732,9 @@ PupilArea grid_area(const model::Camera& camera, const model::Eye& eye, const In
 namespace detail {
 
 PupilArea pupil_area_with(const model::Camera& camera, const model::Eye& eye, const IndexedFace& indexed,
-                          const Options& options) {
+                          const Options& options, const Contour* pupil) {
   if (options.pupil_area_rings < 1) return {};
-  if (auto adaptive = adaptive_area(camera, eye, indexed, options)) return *adaptive;
+  if (auto adaptive = adaptive_area(camera, eye, indexed, options, pupil)) return *adaptive;
   return grid_area(camera, eye, indexed, options.pupil_area_rings, options.pupil_area_sectors);
 }
 
