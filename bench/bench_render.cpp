@@ -163,16 +163,7 @@ void BM_DatasetNearEyeFace(benchmark::State& state) {
 }
 BENCHMARK(BM_DatasetNearEyeFace)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
-// The whole ground truth of the face example (contours, glints, occlusion by lids, lashes and
-// skin, the visible pupil area, the lid margins and canthi).
-void BM_GroundTruthNearEyeFace(benchmark::State& state) {
-  const auto s = example_scene("near-eye-face.json");
-  for (auto _ : state) {
-    auto t = eyeray::scene::scene_ground_truth(s);
-    benchmark::DoNotOptimize(t);
-  }
-}
-BENCHMARK(BM_GroundTruthNearEyeFace)->Unit(benchmark::kMillisecond);
+// (The face example's whole ground truth, BM_GroundTruthNearEyeFace, is in bench_truth.cpp.)
 
 // Embree's raw throughput on the example scene (eye and LEDs): one primary ray per pixel,
 // single thread.

@@ -1,6 +1,11 @@
 // Benchmark: analytic ground truth of one scene (64 pupil, 64 iris and 64 limbus contour
-// points, 4 LEDs), single thread. Target (issue 2): at most 50 us.
+// points, 4 LEDs), single thread. Target (issue 2): at most 50 us. And the visible pupil
+// area of the near-eye face example (lids, lashes, skin): adaptive cells against the fixed
+// 48 x 256 grid it replaced. docs/benchmarks.md is written by bench/update-benchmarks-doc.sh.
 #include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <string>
 
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
@@ -29,19 +34,26 @@ void BM_GroundTruth(benchmark::State& state) {
 }
 BENCHMARK(BM_GroundTruth)->Unit(benchmark::kMicrosecond);
 
-void BM_PupilAndGlints(benchmark::State& state) {
-  // The issue's configuration: 64 pupil contour points with their ellipse, 4 LEDs' glints,
-  // the refracted pupil centre and the 3-D points; iris and limbus contours off.
+// The issue's configuration: 64 pupil contour points with their ellipse, 4 LEDs' glints,
+// the refracted pupil centre and the 3-D points; iris and limbus contours off.
+void pupil_and_glints(benchmark::State& state, bool with_area) {
   auto scene = make_scene();
   eyeray::truth::Options options;
   options.iris_contour_points = 0;
   options.limbus_contour_points = 0;
+  if (!with_area) options.pupil_area_rings = 0;
   for (auto _ : state) {
     auto t = eyeray::truth::compute_ground_truth(scene.camera, scene.eye, scene.leds, options);
     benchmark::DoNotOptimize(t);
   }
 }
+
+void BM_PupilAndGlints(benchmark::State& state) { pupil_and_glints(state, true); }
 BENCHMARK(BM_PupilAndGlints)->Unit(benchmark::kMicrosecond);
+
+// The same without the pupil's refracted area (truth.pupil_area_rings = 0): the area's share.
+void BM_PupilAndGlintsWithoutArea(benchmark::State& state) { pupil_and_glints(state, false); }
+BENCHMARK(BM_PupilAndGlintsWithoutArea)->Unit(benchmark::kMicrosecond);
 
 void BM_PupilContourOnly(benchmark::State& state) {
   auto scene = make_scene();
@@ -63,6 +75,40 @@ void BM_SceneParseAndBuild(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SceneParseAndBuild)->Unit(benchmark::kMicrosecond);
+
+eyeray::scene::Scene near_eye_face() {
+  return eyeray::scene::build_scene(
+      eyeray::scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/near-eye-face.json"));
+}
+
+// The argument k: truth.pupil_area_tolerance = 10^-k (3: the default).
+void BM_PupilAreaNearEyeFace(benchmark::State& state) {
+  auto s = near_eye_face();
+  s.truth.pupil_area_tolerance = std::pow(10.0, -static_cast<double>(state.range(0)));
+  for (auto _ : state) {
+    auto a = eyeray::truth::compute_pupil_area(s.camera, s.eye, s.face, s.truth);
+    benchmark::DoNotOptimize(a);
+  }
+}
+BENCHMARK(BM_PupilAreaNearEyeFace)->Arg(2)->Arg(3)->Arg(4)->Unit(benchmark::kMillisecond);
+
+void BM_PupilAreaGrid48x256NearEyeFace(benchmark::State& state) {
+  const auto s = near_eye_face();
+  for (auto _ : state) {
+    auto a = eyeray::truth::compute_pupil_area_grid(s.camera, s.eye, s.face, 48, 256);
+    benchmark::DoNotOptimize(a);
+  }
+}
+BENCHMARK(BM_PupilAreaGrid48x256NearEyeFace)->Unit(benchmark::kMillisecond);
+
+void BM_GroundTruthNearEyeFace(benchmark::State& state) {
+  const auto s = near_eye_face();
+  for (auto _ : state) {
+    auto t = eyeray::scene::scene_ground_truth(s);
+    benchmark::DoNotOptimize(t);
+  }
+}
+BENCHMARK(BM_GroundTruthNearEyeFace)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
