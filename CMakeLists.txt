@@ -70,7 +70,7 @@ eyeray_module(model
           src/model/periocular.cpp src/model/head_shape.cpp src/model/face_geometry.cpp
   DEPENDS core)
 eyeray_module(truth
-  SOURCES src/truth/ellipse.cpp src/truth/ground_truth.cpp
+  SOURCES src/truth/ellipse.cpp src/truth/ground_truth.cpp src/truth/pupil_area.cpp
   DEPENDS model)
 eyeray_module(render
   SOURCES src/render/embree_scene.cpp src/render/coverage.cpp src/render/sampling.cpp

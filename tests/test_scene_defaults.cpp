@@ -242,6 +242,7 @@ const std::map<std::string, Value>& values() {
       {"truth.iris_contour_points", [](const D& d) { return Json(d.truth.iris_contour_points); }},
       {"truth.limbus_contour_points", [](const D& d) { return Json(d.truth.limbus_contour_points); }},
       {"truth.eyelid_margin_points", [](const D& d) { return Json(d.truth.eyelid_margin_points); }},
+      {"truth.pupil_area_tolerance", [](const D& d) { return Json(d.truth.pupil_area_tolerance); }},
       {"truth.pupil_area_rings", [](const D& d) { return Json(d.truth.pupil_area_rings); }},
       {"truth.pupil_area_sectors", [](const D& d) { return Json(d.truth.pupil_area_sectors); }},
       // render

@@ -1,5 +1,5 @@
 // Scene section `truth` (docs/scene-format.md#truth): how densely the ground truth samples the
-// contours, the lid margins and the pupil's area grid; the defaults are truth::Options'.
+// contours, the lid margins and the pupil's area (its tolerance, and the grid of its fallback); the defaults are truth::Options'.
 #include <string>
 #include <utility>
 
@@ -21,6 +21,7 @@ truth::Options parse_truth(ObjectReader r) {
       r.problems().add(r.path_of(key) + " = " + std::to_string(value) + ": must be " + off_or_range);
   }
   t.eyelid_margin_points = r.integer("eyelid_margin_points", defaults.eyelid_margin_points, 2, 100000);
+  t.pupil_area_tolerance = r.number("pupil_area_tolerance", defaults.pupil_area_tolerance, {1e-6, 0.1});
   t.pupil_area_rings =
       r.integer("pupil_area_rings", defaults.pupil_area_rings, 0, 4096, "an integer, 0 (off) or in [1, 4096]");
   t.pupil_area_sectors = r.integer("pupil_area_sectors", defaults.pupil_area_sectors, 3, 65536);
