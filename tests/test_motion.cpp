@@ -596,8 +596,7 @@ TEST(MotionBlur, SkippedPixelsStayExactWithAMovingHead) {
     const auto s = scene::build_scene(d);
     const pipeline::SceneRenderer renderer(d, s);
     int skipped = 0;
-    std::vector<render::BoundingSphere> balls;
-    for (const auto& b : renderer.tracer().bounding_balls()) balls.push_back({b.centre, b.radius});
+    const auto& balls = renderer.tracer().bounding_balls();
     const auto& in = s.camera.intrinsics();
     for (int y = 0; y < in.height_px; ++y)
       for (int x = 0; x < in.width_px; ++x)

@@ -554,7 +554,7 @@ TEST(Render, SkippedEmptyPixelsAreExact) {
     // Count the skipped pixels independently of the image: those the bound declares empty.
     int skipped = 0;
     const auto& g = s.eye.geometry();
-    std::vector<render::BoundingSphere> balls{
+    std::vector<render::BoundingBall> balls{
         {s.eye.eyeball_centre_world(), g.eyeball_radius_mm + 1e-6},
         {s.eye.limbus_centre_world(), std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6}};
     for (const auto& led : s.leds) balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
@@ -580,8 +580,7 @@ TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
   const render::RayTracer tracer(s.eye, s.leds, s.face);
   const auto a = expect_skipping_changes_nothing(s, tracer);
   // Both kinds of pixel occur: some see the eye (their bundle meets its balls), some do not.
-  std::vector<render::BoundingSphere> balls;
-  for (const auto& b : tracer.specular_bounding_balls()) balls.push_back({b.centre, b.radius});
+  const auto& balls = tracer.specular_bounding_balls();
   int face_only = 0;
   const auto& in = s.camera.intrinsics();
   for (int y = 0; y < in.height_px; ++y)
@@ -631,7 +630,7 @@ TEST(Render, EmptyPixelBoundIsConservative) {
       "resolution_px": [160, 120], "focal_length_mm": 0.7, "pixel_pitch_um": 3, "f_number": 1.0,
       "focus_distance_mm": 20, "distortion": [-0.2, 0.05, 0, 0, 0]},
     "leds": [{"position_mm": [6, -10, 30], "radius_mm": 1.5}]})");
-  const std::vector<render::BoundingSphere> balls{{s.eye.eyeball_centre_world(), 13.4},
+  const std::vector<render::BoundingBall> balls{{s.eye.eyeball_centre_world(), 13.4},
                                                   {s.leds[0].position_world(), 1.5}};
   int declared = 0, near_misses = 0;
   for (int y = 0; y < 120; ++y)

@@ -257,15 +257,15 @@ struct RayTracer::Impl {
   std::vector<MeshKeys> mesh_keys;
   unsigned hair_geometry_id = RTC_INVALID_GEOMETRY_ID;
   bool face_moves = false;
-  std::vector<RayTracer::Ball> balls, specular_balls;
+  std::vector<BoundingBall> balls, specular_balls;
 };
 
 EyePose EyePose::of(const model::Eye& eye) {
   return {eye.cornea_centre_world(), eye.eyeball_centre_world(), eye.pupil_centre_world(), eye.optical_axis_world()};
 }
 
-const std::vector<RayTracer::Ball>& RayTracer::bounding_balls() const { return impl_->balls; }
-const std::vector<RayTracer::Ball>& RayTracer::specular_bounding_balls() const { return impl_->specular_balls; }
+const std::vector<BoundingBall>& RayTracer::bounding_balls() const { return impl_->balls; }
+const std::vector<BoundingBall>& RayTracer::specular_bounding_balls() const { return impl_->specular_balls; }
 bool RayTracer::face_moves() const { return impl_->face_moves; }
 
 RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds, const model::Face& face)

@@ -12,6 +12,7 @@
 #include "eyeray/model/eye.hpp"
 #include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
+#include "eyeray/render/bounding_ball.hpp"
 
 namespace eyeray::render {
 
@@ -97,16 +98,11 @@ class RayTracer {
                                                     double t_max = 1e30, const Instant* at = nullptr) const;
   /// Whether the scene holds any of the face (meshes or hairs).
   bool has_face() const;
-  /// Balls (centre, radius; world, mm) that together contain every surface of the scene (at
-  /// every moment, in motion).
-  struct Ball {
-    Vec3 centre;
-    double radius;
-  };
-  const std::vector<Ball>& bounding_balls() const;
+  /// Balls that together contain every surface of the scene (at every moment, in motion).
+  const std::vector<BoundingBall>& bounding_balls() const;
   /// The balls of the surfaces with a specular part or emission (the eye and the LEDs),
   /// the first of bounding_balls(); the face (skin, hair) is purely diffuse.
-  const std::vector<Ball>& specular_bounding_balls() const;
+  const std::vector<BoundingBall>& specular_bounding_balls() const;
 
   /// Whether any surface lies along origin + t dir with t in (t_min, t_max).
   bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30,
