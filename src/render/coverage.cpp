@@ -19,51 +19,41 @@ using core::Vec3;
 }  // namespace
 
 const char* label_name(Label label) {
-  switch (label) {
-    case Label::background: return "background";
-    case Label::sclera: return "sclera";
-    case Label::iris: return "iris";
-    case Label::pupil: return "pupil";
-    case Label::cornea_other: return "cornea_other";
-    case Label::led: return "led";
-    case Label::skin: return "skin";
-    case Label::eyelid_margin: return "eyelid_margin";
-    case Label::eyelash: return "eyelash";
-    case Label::glint: return "glint";
-  }
-  return "unknown";
+  const auto i = static_cast<std::size_t>(label);
+  return i < label_rows.size() ? label_rows[i].name : "unknown";
 }
+
+namespace {
+/// The label of a ray that meets `hit` first (or through the cornea).
+Label label_of(const SurfaceHit& hit) {
+  const SurfaceRow& row = surface_row(hit.surface);
+  return hit.mesh_part == model::MeshPart::lid_margin ? row.margin_label : row.label;
+}
+}  // namespace
 
 ChainResult trace_chain(const RayTracer& tracer, double cornea_index, const Vec3& origin,
                         const Vec3& dir) {
   ChainResult out;
   const auto hit = tracer.intersect(origin, dir);
   if (!hit) return out;
-  if (hit->surface == Surface::sclera || hit->surface == Surface::iris || hit->surface == Surface::pupil ||
-      hit->surface == Surface::cornea)
-    out.eye = hit->eye_index;
-  switch (hit->surface) {
-    case Surface::sclera: out.label = Label::sclera; return out;
-    case Surface::led: out.label = Label::led; return out;
-    case Surface::iris: out.label = Label::iris; return out;   // not reachable from outside
-    case Surface::pupil: out.label = Label::pupil; return out;
-    case Surface::skin:
-      out.label = hit->mesh_part == model::MeshPart::lid_margin ? Label::eyelid_margin : Label::skin;
-      return out;
-    case Surface::hair: out.label = Label::eyelash; return out;
-    case Surface::cornea: break;
+  const SurfaceRow& row = surface_row(hit->surface);
+  if (row.of_eye) out.eye = hit->eye_index;
+  // Every surface but a dielectric (the cornea) labels the ray itself (the iris is not
+  // reachable from outside).
+  if (row.shading != Shading::dielectric) {
+    out.label = label_of(*hit);
+    return out;
   }
   // At the cornea from outside: the reflection (glint) and the refraction (what is seen).
   const Vec3 n = hit->normal;
   const Vec3 reflected = reflect(dir, n);
-  if (const auto r = tracer.intersect(hit->point, reflected); r && r->surface == Surface::led)
-    out.glint = true;
+  const auto r = tracer.intersect(hit->point, reflected);
+  if (r && surface_row(r->surface).shading == Shading::emitter) out.glint = true;
   const auto t = refract(dir, n, 1.0 / cornea_index);
-  out.label = Label::cornea_other;
+  out.label = row.label;
   if (!t) return out;
   const auto inner = tracer.intersect(hit->point, *t);
-  if (inner && inner->surface == Surface::pupil) out.label = Label::pupil;
-  if (inner && inner->surface == Surface::iris) out.label = Label::iris;
+  if (inner && surface_row(inner->surface).seen_through_cornea) out.label = label_of(*inner);
   return out;
 }
 
@@ -128,10 +118,7 @@ CoverageImage render_coverage(const model::Camera& camera, const RayTracer& trac
           if (eye_samples[e] > 0 && (eye < 0 || eye_samples[e] > eye_samples[eye])) eye = e;
         img.label[k] = static_cast<std::uint8_t>(glint >= 0.5 ? static_cast<int>(Label::glint) : best);
         // The eye only where the label is one of the eye's.
-        const auto l = static_cast<Label>(img.label[k]);
-        if (!(l == Label::sclera || l == Label::iris || l == Label::pupil || l == Label::cornea_other ||
-              l == Label::glint))
-          eye = -1;
+        if (!label_rows[img.label[k]].of_eye) eye = -1;
         img.eye[k] = static_cast<std::uint8_t>(eye + 1);
       }
     }

@@ -110,13 +110,8 @@ const EyePose& pose_of(const SceneData& data, const Primitive& prim, const Query
 /// A primitive's centre: the LED's, or from its eye's pose (the corneal or eyeball sphere's
 /// centre, the pupil centre for the iris plane).
 const Vec3& centre_of(const Primitive& prim, const EyePose& pose) {
-  switch (prim.surface) {
-    case Surface::cornea: return pose.cornea_centre;
-    case Surface::sclera: return pose.eyeball_centre;
-    case Surface::iris:
-    case Surface::pupil: return pose.pupil_centre;
-    default: return prim.centre;
-  }
+  const auto anchor = surface_row(prim.surface).anchor;
+  return anchor ? pose.*anchor : prim.centre;
 }
 
 /// Tests one primitive: records its nearest valid hit in (t_min, t_best).
@@ -127,20 +122,19 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
   const EyeData& shape = data.eyes[prim.eye];
   const Vec3& o = ctx.origin;
   const Vec3& d = ctx.dir;
-  switch (prim.surface) {
-    case Surface::cornea:
-    case Surface::sclera:
-    case Surface::led: {
+  const SurfaceRow& row = surface_row(prim.surface);
+  switch (row.shape) {
+    case Shape::sphere: {
       double t[2];
       if (!sphere_roots(o, d, centre, prim.radius, t[0], t[1])) return;
       for (const double ti : t) {
         if (!(ti > ctx.t_min && ti < ctx.t_best)) continue;
-        if (prim.surface != Surface::led) {
+        if (row.clip != Clip::none) {
           const Vec3 p = o + ti * d;
-          if (prim.surface == Surface::cornea &&
+          if (row.clip == Clip::beyond_limbus &&
               (p - eye.cornea_centre).dot(eye.optical_axis) <= shape.limbus_z_rel_cornea)
             continue;  // the part of the corneal sphere inside the eyeball is not a surface
-          if (prim.surface == Surface::sclera &&
+          if (row.clip == Clip::outside_cornea &&
               (p - eye.cornea_centre).squaredNorm() <= shape.cornea_radius * shape.cornea_radius)
             continue;  // the part of the eyeball sphere under the cornea is not a surface
         }
@@ -149,8 +143,7 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
       }
       return;
     }
-    case Surface::iris:
-    case Surface::pupil: {
+    case Shape::iris_plane: {
       const double denom = d.dot(eye.optical_axis);
       if (std::abs(denom) < 1e-300) return;
       const double ti = (centre - o).dot(eye.optical_axis) / denom;
@@ -159,8 +152,8 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
       consider(ctx, ti, index);
       return;
     }
-    case Surface::skin:
-    case Surface::hair:
+    case Shape::triangles:
+    case Shape::curves:
       return;  // Embree's own geometry, never a user primitive
   }
 }
@@ -176,7 +169,7 @@ SurfaceHit complete_hit(const SceneData& data, const QueryContext& ctx) {
   h.t = ctx.t_best;
   h.point = ctx.origin + ctx.t_best * ctx.dir;
   h.led_index = prim.led_index;
-  if (prim.surface == Surface::iris || prim.surface == Surface::pupil) {
+  if (surface_row(prim.surface).shape == Shape::iris_plane) {
     const double rho = (h.point - centre).norm();
     h.surface = rho < data.eyes[prim.eye].pupil_radius ? Surface::pupil : Surface::iris;
     h.normal = eye.optical_axis;
@@ -321,9 +314,8 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     e.pupil_radius = g.pupil_radius_mm;
     d.eyes.push_back(e);
     const int ki = static_cast<int>(k);
-    d.primitives.push_back({Surface::cornea, Vec3::Zero(), g.cornea_radius_mm, -1, ki});
-    d.primitives.push_back({Surface::sclera, Vec3::Zero(), g.eyeball_radius_mm, -1, ki});
-    d.primitives.push_back({Surface::iris, Vec3::Zero(), g.iris_radius_mm, -1, ki});
+    for (const SurfaceRow& row : surface_rows)
+      if (row.eye_primitive) d.primitives.push_back({row.surface, Vec3::Zero(), g.*row.radius, -1, ki});
     for (std::size_t i = 0; i < sweep.size(); ++i) {
       const model::Eye& at = *sweep[i][k];
       eye_moves[k] = eye_moves[k] || !same_pose(EyePose::of(at), e.pose);
@@ -340,8 +332,9 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     d.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
                             static_cast<int>(i)});
   for (Primitive& p : d.primitives) {
+    const SurfaceRow& row = surface_row(p.surface);
     const EyePose& e = d.eyes[p.eye].pose;
-    if (p.surface != Surface::led && eye_moves[static_cast<std::size_t>(p.eye)]) {
+    if (row.of_eye && eye_moves[static_cast<std::size_t>(p.eye)]) {
       // An eye in motion: the union of its reach's boxes at the sweep's times, grown by the
       // largest step between them (its centre's path between two times stays that close).
       const std::size_t k = static_cast<std::size_t>(p.eye);
@@ -355,24 +348,21 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
       }
       continue;
     }
-    switch (p.surface) {
-      case Surface::cornea:
-        cap_box(e.cornea_centre, p.radius, e.optical_axis, d.eyes[p.eye].limbus_z_rel_cornea, p.lower, p.upper);
+    const Vec3& centre = centre_of(p, e);
+    switch (row.shape) {
+      case Shape::sphere:
+        if (row.clip == Clip::beyond_limbus) {
+          cap_box(centre, p.radius, e.optical_axis, d.eyes[p.eye].limbus_z_rel_cornea, p.lower, p.upper);
+        } else {
+          p.lower = centre - Vec3::Constant(p.radius);
+          p.upper = centre + Vec3::Constant(p.radius);
+        }
         break;
-      case Surface::iris:
-      case Surface::pupil:
-        disc_box(e.pupil_centre, e.optical_axis, p.radius, p.lower, p.upper);
+      case Shape::iris_plane:
+        disc_box(centre, e.optical_axis, p.radius, p.lower, p.upper);
         break;
-      case Surface::sclera:
-        p.lower = e.eyeball_centre - Vec3::Constant(p.radius);
-        p.upper = e.eyeball_centre + Vec3::Constant(p.radius);
-        break;
-      case Surface::led:
-        p.lower = p.centre - Vec3::Constant(p.radius);
-        p.upper = p.centre + Vec3::Constant(p.radius);
-        break;
-      case Surface::skin:
-      case Surface::hair:
+      case Shape::triangles:
+      case Shape::curves:
         break;  // not user primitives
     }
   }

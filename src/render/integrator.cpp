@@ -85,6 +85,18 @@ struct Integrator::PathState {
   int events = 0;
 };
 
+namespace {
+/// The coated diffuse materials, by surface (none for the other shadings).
+std::array<std::optional<CoatedDiffuse>, surface_count> coated_materials(const MaterialParameters& materials) {
+  std::array<std::optional<CoatedDiffuse>, surface_count> out;
+  for (const SurfaceRow& row : surface_rows)
+    if (row.shading == Shading::coated_diffuse)
+      out[static_cast<std::size_t>(row.surface)].emplace(
+          materials.*row.albedo, row.coat == Coat::tear_film ? materials.tear_film_index : 1.0);
+  return out;
+}
+}  // namespace
+
 Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
                        const std::vector<model::Led>& leds, const RayTracer& tracer,
                        const MaterialParameters& materials, const RenderSettings& settings)
@@ -105,9 +117,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       tracer_(tracer),
       materials_(materials),
       settings_(settings),
-      sclera_(materials.sclera_albedo, materials.tear_film_index),
-      skin_(materials.skin_albedo, 1.0),
-      hair_(materials.eyelash_albedo, 1.0),
+      coated_(coated_materials(materials)),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
   // Each eye its own procedural iris: the first from iris_texture_seed, the others from
   // seeds mixed from it (an iris image is shared).
@@ -146,8 +156,10 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       return radiance;
     }
     const double d_dot_n = d.dot(hit->normal);
-    switch (hit->surface) {
-      case Surface::led: {
+    const SurfaceRow& row = surface_row(hit->surface);
+    if (row.dark_behind && d_dot_n > 0.0) return radiance;  // the eye's dark interior
+    switch (row.shading) {
+      case Shading::emitter: {
         const double emitted = led_radiance(leds_[hit->led_index], -d);
         if (st.camera_chain) {
           radiance += beta * emitted;
@@ -163,18 +175,11 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
         }
         return radiance;
       }
-      case Surface::sclera:
-        if (d_dot_n > 0.0) return radiance;  // from inside: the eye's dark interior
-        return radiance + shade_sclera(*hit, d, beta, st, rng, sclera_);
-      case Surface::skin:
-        return radiance + shade_sclera(*hit, d, beta, st, rng, skin_);
-      case Surface::hair:
-        return radiance + shade_sclera(*hit, d, beta, st, rng, hair_);
-      case Surface::iris:
-      case Surface::pupil:
-        if (d_dot_n > 0.0) return radiance;  // the back of the iris plane
-        return radiance + shade_iris(*hit, d, beta, st, rng);
-      case Surface::cornea: {
+      case Shading::coated_diffuse:
+        return radiance + shade_coated_diffuse(*hit, row, d, beta, st, rng);
+      case Shading::through_cornea:
+        return radiance + shade_through_cornea(*hit, row, beta, st, rng);
+      case Shading::dielectric: {
         const Vec3& n = hit->normal;  // outward
         const Vec3 reflected = reflect(d, n);
         if (d_dot_n < 0.0) {
@@ -245,8 +250,9 @@ static bool roulette_bounce(double& beta, double scale, core::Pcg32& rng) {
   return true;
 }
 
-double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double beta, PathState st,
-                                core::Pcg32& rng, const CoatedDiffuse& material) const {
+double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceRow& row, const Vec3& d, double beta,
+                                        PathState st, core::Pcg32& rng) const {
+  const CoatedDiffuse& material = *coated_[static_cast<std::size_t>(row.surface)];
   // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
   if (!st.shade_diffuse && material.coat_index() == 1.0) return 0.0;
   // Skin and hair (single-precision triangles and curves) spawn their rays a little off the
@@ -254,7 +260,7 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
   // offset.
   SurfaceHit offset_hit;
   const SurfaceHit* hit_ptr = &hit_in;
-  if (hit_in.surface == Surface::skin || hit_in.surface == Surface::hair) {
+  if (!analytic(row.shape)) {
     // The side the ray came from is the geometric normal's (the shading normal, averaged over
     // sharp rims, can disagree); offset along it, and bend the shading normal to that side.
     offset_hit = hit_in;
@@ -263,7 +269,7 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     offset_hit.point += 1e-4 * side;
     Vec3 shading = hit_in.normal;
     // Skin's pores and fine lines bend the shading normal (a bump map).
-    if (hit_in.surface == Surface::skin) {
+    if (row.bump) {
       if (st.head && !st.head->identity()) {
         // The detail is fixed on the skin: looked up where the point was at t = 0.
         const Vec3 start = st.head->to_start(hit_in.point);
@@ -324,8 +330,8 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
-  const Vec3 w = to_world(local, n);
   double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
+  const Vec3 w = to_world(local, n);
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   PathState next = st;
   next.camera_chain = false;
@@ -338,8 +344,8 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
   return radiance + trace(hit.point, w, next_beta, next, rng);
 }
 
-double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta, PathState st,
-                              core::Pcg32& rng) const {
+double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double beta, PathState st,
+                                        core::Pcg32& rng) const {
   if (!st.shade_diffuse) return 0.0;
   const bool first_diffuse = st.camera_chain;
   if (first_diffuse) {
@@ -350,12 +356,12 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
   const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
   const auto& g = eye.geometry();
   const Vec3& n = hit.normal;  // towards the cornea
-  double albedo = materials_.pupil_albedo;
-  if (hit.surface == Surface::iris) {
+  double albedo = materials_.*row.albedo;
+  if (row.textured) {
     const Vec3 p_eye = eye.to_eye(hit.point);
     const double s = iris_texture_radius(hit.iris_radius_mm, g.pupil_radius_mm, g.iris_radius_mm);
-    albedo = std::min(1.0, materials_.iris_albedo *
-                               iris_textures_[hit.eye_index].relative_reflectance(s, std::atan2(p_eye.y(), p_eye.x())));
+    albedo = std::min(1.0, albedo * iris_textures_[hit.eye_index].relative_reflectance(
+                                        s, std::atan2(p_eye.y(), p_eye.x())));
   }
   double radiance = 0.0;
   // The LEDs through the cornea: manifold next-event estimation, itself subject to roulette
@@ -421,7 +427,6 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
       if (cached && !all_lit) (*cached)[0] = -1.0;
     }
   }
-  (void)d;
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
   double next_beta = beta * albedo;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;

@@ -13,22 +13,7 @@
 
 namespace eyeray::render {
 
-enum class Label : std::uint8_t {
-  background = 0,
-  sclera = 1,
-  iris = 2,
-  pupil = 3,
-  cornea_other = 4,  ///< seen through the cornea, but neither iris nor pupil
-  led = 5,           ///< an LED seen directly
-  skin = 6,          ///< the face's skin (eyelids)
-  eyelid_margin = 7, ///< the rounded margin of an eyelid
-  eyelash = 8,       ///< a hair of the face (eyelash)
-  /// Only in the label image: the pixel's corneal reflection meets an LED over at least half
-  /// of its area (a glint lies on top of what the refraction shows).
-  glint = 9,
-};
-/// The labels with a coverage plane (background .. eyelash); glint coverage is separate.
-inline constexpr int label_count = 9;
+/// The labels (Label, label_count) are listed with the surfaces (surfaces.hpp).
 const char* label_name(Label label);
 
 struct ChainResult {

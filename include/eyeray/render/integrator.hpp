@@ -8,8 +8,10 @@
 // docs/rendering.md.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "eyeray/core/rng.hpp"
@@ -79,12 +81,13 @@ class Integrator {
   double roulette_on() const { return settings_.russian_roulette ? 1.0 : 0.0; }
   double trace(core::Vec3 origin, core::Vec3 direction, double throughput, PathState state,
                core::Pcg32& rng) const;
-  /// A diffuse surface outside the eye, with or without a smooth coat: the sclera, or skin
-  /// (coat index 1: no coat).
-  double shade_sclera(const SurfaceHit& hit, const core::Vec3& direction, double throughput,
-                      PathState state, core::Pcg32& rng, const CoatedDiffuse& material) const;
-  double shade_iris(const SurfaceHit& hit, const core::Vec3& direction, double throughput,
-                    PathState state, core::Pcg32& rng) const;
+  /// A diffuse surface outside the eye, with or without a smooth coat: the sclera, skin or
+  /// hair (coat index 1: no coat).
+  double shade_coated_diffuse(const SurfaceHit& hit, const SurfaceRow& row, const core::Vec3& direction,
+                              double throughput, PathState state, core::Pcg32& rng) const;
+  /// A diffuse surface inside the cornea (iris, pupil), lit through it.
+  double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double throughput, PathState state,
+                              core::Pcg32& rng) const;
 
   const model::Camera& camera_;
   std::vector<const model::Eye*> eyes_;
@@ -93,9 +96,8 @@ class Integrator {
   MaterialParameters materials_;
   RenderSettings settings_;
   std::vector<IrisTexture> iris_textures_;  ///< per eye: the second draws its own procedural iris
-  CoatedDiffuse sclera_;
-  CoatedDiffuse skin_;
-  CoatedDiffuse hair_;
+  /// Per surface: its material where it is coated diffuse (the sclera, skin, hair).
+  std::array<std::optional<CoatedDiffuse>, surface_count> coated_;
   SkinDetail skin_detail_;
   bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)
   const ExposureMotion* motion_ = nullptr;

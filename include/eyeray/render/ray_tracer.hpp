@@ -13,20 +13,11 @@
 #include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
 #include "eyeray/render/bounding_ball.hpp"
+#include "eyeray/render/surfaces.hpp"
 
 namespace eyeray::render {
 
 using core::Vec3;
-
-enum class Surface {
-  cornea,  ///< the corneal sphere inside the limbus (from outside or inside)
-  sclera,  ///< the eyeball sphere outside the corneal sphere (from outside or inside)
-  iris,    ///< the iris plane between pupil and iris radius
-  pupil,   ///< the pupil disc in the iris plane (the opening to the dark interior)
-  led,     ///< an LED's emitting sphere
-  skin,    ///< a triangle mesh of the face (eyelids), with interpolated smooth normals
-  hair,    ///< a hair of the face (an eyelash)
-};
 
 struct SurfaceHit {
   Surface surface = Surface::cornea;
@@ -42,12 +33,6 @@ struct SurfaceHit {
   /// decides the side; `normal` is then the interpolated shading normal, on the same side.
   /// For Surface::hair: the surface's normal, both fields alike.
   Vec3 geometric_normal = Vec3::Zero();
-};
-
-/// Where an eye's surfaces are at one moment (world, mm): what the ray queries need of it.
-struct EyePose {
-  Vec3 cornea_centre, eyeball_centre, pupil_centre, optical_axis;
-  static EyePose of(const model::Eye& eye);
 };
 
 /// One moment of a scene in motion, for the queries traced at it: the eyes' poses (in the
