@@ -331,17 +331,8 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
   double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
-  const Vec3 w = to_world(local, n);
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  PathState next = st;
-  next.camera_chain = false;
-  next.specular_since_diffuse = false;
-  next.last_bsdf_pdf = cosine_hemisphere_pdf(local.z());
-  next.last_point = hit.point;
-  next.inside = false;
-  ++next.bounces;
-  ++next.events;
-  return radiance + trace(hit.point, w, next_beta, next, rng);
+  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
 }
 
 double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double beta, PathState st,
@@ -427,19 +418,25 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
       if (cached && !all_lit) (*cached)[0] = -1.0;
     }
   }
+  // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
   double next_beta = beta * albedo;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
+  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
+}
+
+double Integrator::diffuse_bounce(const Vec3& point, const Vec3& n, const Vec3& local, double beta,
+                                  const PathState& st, bool inside, core::Pcg32& rng) const {
   PathState next = st;
   next.camera_chain = false;
   next.specular_since_diffuse = false;
   next.last_bsdf_pdf = cosine_hemisphere_pdf(local.z());
-  next.last_point = hit.point;
-  next.inside = true;
+  next.last_point = point;
+  next.inside = inside;
   ++next.bounces;
   ++next.events;
-  return radiance + trace(hit.point, to_world(local, n), next_beta, next, rng);
+  return trace(point, to_world(local, n), beta, next, rng);
 }
 
 double Integrator::radiance(const Vec3& origin, const Vec3& direction, core::Pcg32& rng) const {

@@ -88,6 +88,10 @@ class Integrator {
   /// A diffuse surface inside the cornea (iris, pupil), lit through it.
   double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double throughput, PathState state,
                               core::Pcg32& rng) const;
+  /// The path's next vertex after a cosine-weighted diffuse bounce from `point` (normal n)
+  /// in the local direction `local`, carrying `throughput`; `inside`: in the eye's medium.
+  double diffuse_bounce(const core::Vec3& point, const core::Vec3& n, const core::Vec3& local, double throughput,
+                        const PathState& state, bool inside, core::Pcg32& rng) const;
 
   const model::Camera& camera_;
   std::vector<const model::Eye*> eyes_;
