@@ -232,6 +232,56 @@ void occluded_callback(const RTCOccludedFunctionNArguments* args) {
     reinterpret_cast<RTCRay*>(args->ray)->tfar = -std::numeric_limits<float>::infinity();
 }
 
+bool same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin());
+}
+
+bool same_pose(const EyePose& a, const EyePose& b) {
+  return a.cornea_centre == b.cornea_centre && a.eyeball_centre == b.eyeball_centre &&
+         a.pupil_centre == b.pupil_centre && a.optical_axis == b.optical_axis;
+}
+
+using EyesAtKeys = std::vector<std::vector<const model::Eye*>>;
+
+/// The checks on the keys: at least one eye, at most two, and every key (and every time of
+/// the sweep) with the same eyes, meshes and hairs.
+void check_keys(const EyesAtKeys& eyes_at_keys, const std::vector<const model::Face*>& face_at_keys,
+                const EyesAtKeys& sweep) {
+  if (eyes_at_keys.empty() || eyes_at_keys.front().empty()) throw std::invalid_argument("RayTracer: no eye");
+  if (face_at_keys.size() != eyes_at_keys.size())
+    throw std::invalid_argument("RayTracer: the eyes and the face need the same keys");
+  const std::vector<const model::Eye*>& eyes = eyes_at_keys.front();
+  if (eyes.size() > 2) throw std::invalid_argument("RayTracer: at most two eyes");
+  const model::Face& face = *face_at_keys.front();
+  for (std::size_t k = 1; k < eyes_at_keys.size(); ++k)
+    if (eyes_at_keys[k].size() != eyes.size() || face_at_keys[k]->meshes.size() != face.meshes.size() ||
+        face_at_keys[k]->hairs.size() != face.hairs.size())
+      throw std::invalid_argument("RayTracer: the keys differ in their eyes, meshes or hairs");
+  for (const auto& at : sweep)
+    if (at.size() != eyes.size()) throw std::invalid_argument("RayTracer: the eye sweep differs in its eyes");
+}
+
+/// How an eye moves over the sweep, for its bounds.
+struct EyeMotion {
+  bool moves = false;
+  double reach = 0.0;        // how far it reaches from its centre at any orientation: its
+                             // eyeball, its corneal apex and the rim of its iris disc
+  double reach_shift = 0.0;  // the farthest its centre gets from the first key's
+  double step = 0.0;         // the largest move of its centre between two times of the sweep
+};
+
+/// A ball around the first key's centroid of `points` that reaches every key's points
+/// (grown by their radii, for hairs), 1e-3 mm more for single-precision intersection: a mesh
+/// or hair in motion moves linearly between its keys, so its keys' balls hold it.
+template <class PointsAtKey>
+BoundingBall ball_over_keys(const std::vector<Vec3>& first, std::size_t key_count, PointsAtKey&& at_key) {
+  Vec3 centroid = Vec3::Zero();
+  for (const auto& p : first) centroid += p / static_cast<double>(first.size());
+  double radius = 0.0;
+  for (std::size_t key = 0; key < key_count; ++key) radius = std::max(radius, at_key(key, centroid));
+  return {centroid, radius + 1e-3};
+}
+
 }  // namespace
 
 struct RayTracer::Impl {
@@ -251,6 +301,22 @@ struct RayTracer::Impl {
   unsigned hair_geometry_id = RTC_INVALID_GEOMETRY_ID;
   bool face_moves = false;
   std::vector<BoundingBall> balls, specular_balls;
+
+  ~Impl() {
+    if (eye_scene) rtcReleaseScene(eye_scene);
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+
+  // The construction's steps, in order.
+  std::vector<EyeMotion> add_eyes(const std::vector<const model::Eye*>& eyes, const EyesAtKeys& sweep);
+  void add_leds(const std::vector<model::Led>& leds);
+  void box_primitives(const std::vector<EyeMotion>& motion, const EyesAtKeys& sweep);
+  void create_scenes();
+  void add_bounding_balls(const std::vector<const model::Eye*>& eyes, const std::vector<EyeMotion>& motion,
+                          const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys);
+  void add_meshes(const std::vector<const model::Face*>& face_at_keys);
+  void add_hairs(const std::vector<const model::Face*>& face_at_keys);
 };
 
 EyePose EyePose::of(const model::Eye& eye) {
@@ -266,43 +332,31 @@ RayTracer::RayTracer(const model::Eye& eye, const std::vector<model::Led>& leds,
 
 RayTracer::RayTracer(const std::vector<const model::Eye*>& eyes, const std::vector<model::Led>& leds,
                      const model::Face& face)
-    : RayTracer(std::vector<std::vector<const model::Eye*>>{eyes}, leds, std::vector<const model::Face*>{&face}) {}
+    : RayTracer(EyesAtKeys{eyes}, leds, std::vector<const model::Face*>{&face}) {}
 
-namespace {
-bool same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin());
-}
-bool same_pose(const EyePose& a, const EyePose& b) {
-  return a.cornea_centre == b.cornea_centre && a.eyeball_centre == b.eyeball_centre &&
-         a.pupil_centre == b.pupil_centre && a.optical_axis == b.optical_axis;
-}
-}  // namespace
-
-RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_keys,
-                     const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys,
-                     const std::vector<std::vector<const model::Eye*>>* eye_sweep)
+RayTracer::RayTracer(const EyesAtKeys& eyes_at_keys, const std::vector<model::Led>& leds,
+                     const std::vector<const model::Face*>& face_at_keys, const EyesAtKeys* eye_sweep)
     : impl_(std::make_unique<Impl>()) {
-  if (eyes_at_keys.empty() || eyes_at_keys.front().empty()) throw std::invalid_argument("RayTracer: no eye");
-  if (face_at_keys.size() != eyes_at_keys.size())
-    throw std::invalid_argument("RayTracer: the eyes and the face need the same keys");
-  const std::size_t key_count = eyes_at_keys.size();
-  const std::vector<const model::Eye*>& eyes = eyes_at_keys.front();
-  if (eyes.size() > 2) throw std::invalid_argument("RayTracer: at most two eyes");
-  const model::Face& face = *face_at_keys.front();
-  for (std::size_t k = 1; k < key_count; ++k)
-    if (eyes_at_keys[k].size() != eyes.size() || face_at_keys[k]->meshes.size() != face.meshes.size() ||
-        face_at_keys[k]->hairs.size() != face.hairs.size())
-      throw std::invalid_argument("RayTracer: the keys differ in their eyes, meshes or hairs");
-  const std::vector<model::TriangleMesh>& meshes = face.meshes;
-  SceneData& d = impl_->data;
-  const auto& sweep = eye_sweep ? *eye_sweep : eyes_at_keys;
-  for (const auto& at : sweep)
-    if (at.size() != eyes.size()) throw std::invalid_argument("RayTracer: the eye sweep differs in its eyes");
-  // How far each eye reaches from its centre at any orientation: its eyeball, its corneal
-  // apex and the rim of its iris disc.
-  std::vector<bool> eye_moves(eyes.size(), false);
-  std::vector<double> eye_reach_shift(eyes.size(), 0.0);  // the farthest its centre gets from the first key's
-  std::vector<double> eye_step(eyes.size(), 0.0);  // the largest move of its centre between two times of the sweep
+  const EyesAtKeys& sweep = eye_sweep ? *eye_sweep : eyes_at_keys;
+  check_keys(eyes_at_keys, face_at_keys, sweep);
+  const std::vector<EyeMotion> motion = impl_->add_eyes(eyes_at_keys.front(), sweep);
+  impl_->add_leds(leds);
+  impl_->box_primitives(motion, sweep);
+  impl_->create_scenes();
+  impl_->add_bounding_balls(eyes_at_keys.front(), motion, leds, face_at_keys);
+  impl_->add_meshes(face_at_keys);
+  impl_->add_hairs(face_at_keys);
+  rtcCommitScene(impl_->scene);
+  if (!impl_->error.empty()) throw std::runtime_error(impl_->error);
+}
+
+RayTracer::~RayTracer() = default;
+
+/// Each eye's shape and its analytic primitives (in the order of surface_rows), and how it
+/// moves over the sweep.
+std::vector<EyeMotion> RayTracer::Impl::add_eyes(const std::vector<const model::Eye*>& eyes,
+                                                 const EyesAtKeys& sweep) {
+  std::vector<EyeMotion> motion(eyes.size());
   for (std::size_t k = 0; k < eyes.size(); ++k) {
     const model::Eye& eye = *eyes[k];
     const auto& g = eye.geometry();
@@ -312,33 +366,39 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     e.eyeball_radius = g.eyeball_radius_mm;
     e.limbus_z_rel_cornea = g.limbus_plane_z_mm() - g.cornea_centre_offset_mm;
     e.pupil_radius = g.pupil_radius_mm;
-    d.eyes.push_back(e);
-    const int ki = static_cast<int>(k);
+    data.eyes.push_back(e);
     for (const SurfaceRow& row : surface_rows)
-      if (row.eye_primitive) d.primitives.push_back({row.surface, Vec3::Zero(), g.*row.radius, -1, ki});
+      if (row.eye_primitive)
+        data.primitives.push_back({row.surface, Vec3::Zero(), g.*row.radius, -1, static_cast<int>(k)});
+    EyeMotion& m = motion[k];
+    m.reach = std::max({g.eyeball_radius_mm, g.apex_z_mm(), std::hypot(g.iris_radius_mm, g.iris_plane_z_mm())});
     for (std::size_t i = 0; i < sweep.size(); ++i) {
       const model::Eye& at = *sweep[i][k];
-      eye_moves[k] = eye_moves[k] || !same_pose(EyePose::of(at), e.pose);
-      eye_reach_shift[k] = std::max(eye_reach_shift[k], (at.eyeball_centre_world() - e.pose.eyeball_centre).norm());
+      m.moves = m.moves || !same_pose(EyePose::of(at), e.pose);
+      m.reach_shift = std::max(m.reach_shift, (at.eyeball_centre_world() - e.pose.eyeball_centre).norm());
       if (i > 0)
-        eye_step[k] = std::max(eye_step[k], (at.eyeball_centre_world() - sweep[i - 1][k]->eyeball_centre_world()).norm());
+        m.step = std::max(m.step, (at.eyeball_centre_world() - sweep[i - 1][k]->eyeball_centre_world()).norm());
     }
   }
-  auto reach_of = [&](std::size_t k) {
-    const auto& g = eyes[k]->geometry();
-    return std::max({g.eyeball_radius_mm, g.apex_z_mm(), std::hypot(g.iris_radius_mm, g.iris_plane_z_mm())});
-  };
+  return motion;
+}
+
+void RayTracer::Impl::add_leds(const std::vector<model::Led>& leds) {
   for (std::size_t i = 0; i < leds.size(); ++i)
-    d.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
-                            static_cast<int>(i)});
-  for (Primitive& p : d.primitives) {
+    data.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
+                               static_cast<int>(i)});
+}
+
+/// Every primitive's axis-aligned box: exact for a still eye and the LEDs; for an eye in
+/// motion, the union of its reach's boxes at the sweep's times, grown by the largest step
+/// between them (its centre's path between two times stays that close).
+void RayTracer::Impl::box_primitives(const std::vector<EyeMotion>& motion, const EyesAtKeys& sweep) {
+  for (Primitive& p : data.primitives) {
     const SurfaceRow& row = surface_row(p.surface);
-    const EyePose& e = d.eyes[p.eye].pose;
-    if (row.of_eye && eye_moves[static_cast<std::size_t>(p.eye)]) {
-      // An eye in motion: the union of its reach's boxes at the sweep's times, grown by the
-      // largest step between them (its centre's path between two times stays that close).
-      const std::size_t k = static_cast<std::size_t>(p.eye);
-      const double r = reach_of(k) + eye_step[k];
+    const std::size_t k = static_cast<std::size_t>(p.eye);
+    const EyePose& e = data.eyes[k].pose;
+    if (row.of_eye && motion[k].moves) {
+      const double r = motion[k].reach + motion[k].step;
       p.lower = Vec3::Constant(std::numeric_limits<double>::infinity());
       p.upper = -p.lower;
       for (const auto& at : sweep) {
@@ -352,7 +412,7 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     switch (row.shape) {
       case Shape::sphere:
         if (row.clip == Clip::beyond_limbus) {
-          cap_box(centre, p.radius, e.optical_axis, d.eyes[p.eye].limbus_z_rel_cornea, p.lower, p.upper);
+          cap_box(centre, p.radius, e.optical_axis, data.eyes[k].limbus_z_rel_cornea, p.lower, p.upper);
         } else {
           p.lower = centre - Vec3::Constant(p.radius);
           p.upper = centre + Vec3::Constant(p.radius);
@@ -366,22 +426,25 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
         break;  // not user primitives
     }
   }
+}
 
+/// The device, the scene and the eyes' and LEDs' scene, each holding the user primitives.
+void RayTracer::Impl::create_scenes() {
   // Default configuration: "threads=N" would cap the process-wide TBB concurrency, which the
   // renderer's own parallel loops share.
-  impl_->device = rtcNewDevice(nullptr);
-  if (impl_->device == nullptr) throw std::runtime_error("Embree: cannot create a device");
-  rtcSetDeviceErrorFunction(impl_->device, error_callback, &impl_->error);
-  impl_->scene = rtcNewScene(impl_->device);
+  device = rtcNewDevice(nullptr);
+  if (device == nullptr) throw std::runtime_error("Embree: cannot create a device");
+  rtcSetDeviceErrorFunction(device, error_callback, &error);
+  scene = rtcNewScene(device);
   // Watertight triangles: a ray through an edge shared by two triangles meets one of them
   // (Embree's robust mode; no slower in the benchmarks).
-  rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
 
   // The eyes' and LEDs' user primitives, in the scene and again in a scene of their own.
   auto attach_user_primitives = [&](RTCScene target) {
-    RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_USER);
-    rtcSetGeometryUserPrimitiveCount(geometry, static_cast<unsigned>(d.primitives.size()));
-    rtcSetGeometryUserData(geometry, &impl_->data);
+    RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geometry, static_cast<unsigned>(data.primitives.size()));
+    rtcSetGeometryUserData(geometry, &data);
     rtcSetGeometryBoundsFunction(geometry, bounds_callback, nullptr);
     rtcSetGeometryIntersectFunction(geometry, intersect_callback);
     rtcSetGeometryOccludedFunction(geometry, occluded_callback);
@@ -390,61 +453,66 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     rtcReleaseGeometry(geometry);
     return id;
   };
-  impl_->eye_geometry_id = attach_user_primitives(impl_->scene);
-  impl_->eye_scene = rtcNewScene(impl_->device);
-  attach_user_primitives(impl_->eye_scene);
-  rtcCommitScene(impl_->eye_scene);
-  // Bounding balls: the eyeball sphere (sclera, iris and pupil lie on or inside it), a ball
-  // around the corneal cap (centred on the limbus circle's centre, reaching the limbus and
-  // the apex: sqrt(rho_l^2 + (z_apex - z_l)^2)), each LED's sphere and each mesh's ball
-  // (around its vertices' centroid); 1e-6 mm of margin, and 1e-3 mm more for the meshes'
-  // single-precision intersection. An eye in motion: one ball around its first key's centre
-  // that holds its reach wherever its centre goes.
+  eye_geometry_id = attach_user_primitives(scene);
+  eye_scene = rtcNewScene(device);
+  attach_user_primitives(eye_scene);
+  rtcCommitScene(eye_scene);
+}
+
+/// Bounding balls: the eyeball sphere (sclera, iris and pupil lie on or inside it), a ball
+/// around the corneal cap (centred on the limbus circle's centre, reaching the limbus and the
+/// apex: sqrt(rho_l^2 + (z_apex - z_l)^2)), each LED's sphere (these are the specular balls)
+/// and each mesh's and hair's ball (around its vertices' centroid); 1e-6 mm of margin, and
+/// 1e-3 mm more for the face's single-precision intersection. An eye in motion: one ball
+/// around its first key's centre that holds its reach wherever its centre goes.
+void RayTracer::Impl::add_bounding_balls(const std::vector<const model::Eye*>& eyes,
+                                         const std::vector<EyeMotion>& motion,
+                                         const std::vector<model::Led>& leds,
+                                         const std::vector<const model::Face*>& face_at_keys) {
   for (std::size_t k = 0; k < eyes.size(); ++k) {
     const model::Eye* eye = eyes[k];
     const auto& g = eye->geometry();
-    if (eye_moves[k]) {
-      impl_->balls.push_back({eye->eyeball_centre_world(), reach_of(k) + eye_reach_shift[k] + eye_step[k] + 1e-6});
+    if (motion[k].moves) {
+      balls.push_back({eye->eyeball_centre_world(), motion[k].reach + motion[k].reach_shift + motion[k].step + 1e-6});
       continue;
     }
-    impl_->balls.push_back({eye->eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});
-    impl_->balls.push_back({eye->limbus_centre_world(),
-                            std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
+    balls.push_back({eye->eyeball_centre_world(), g.eyeball_radius_mm + 1e-6});
+    balls.push_back({eye->limbus_centre_world(),
+                     std::hypot(g.limbus_radius_mm(), g.apex_z_mm() - g.limbus_plane_z_mm()) + 1e-6});
   }
-  for (const auto& led : leds) impl_->balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
-  impl_->specular_balls = impl_->balls;
-  // A mesh or hair in motion moves linearly between its keys, so its vertices' balls at the
-  // keys hold it (a ball around the first key's centroid reaching every key's vertices).
-  for (std::size_t i = 0; i < meshes.size(); ++i) {
-    const auto& mesh = meshes[i];
-    if (mesh.positions.empty()) continue;
-    Vec3 centroid = Vec3::Zero();
-    for (const auto& p : mesh.positions) centroid += p / static_cast<double>(mesh.positions.size());
-    double radius = 0.0;
-    for (std::size_t key = 0; key < key_count; ++key)
+  for (const auto& led : leds) balls.push_back({led.position_world(), led.parameters().radius_mm + 1e-6});
+  specular_balls = balls;
+  const std::size_t key_count = face_at_keys.size();
+  const model::Face& face = *face_at_keys.front();
+  for (std::size_t i = 0; i < face.meshes.size(); ++i) {
+    if (face.meshes[i].positions.empty()) continue;
+    balls.push_back(ball_over_keys(face.meshes[i].positions, key_count, [&](std::size_t key, const Vec3& centroid) {
+      double radius = 0.0;
       for (const auto& p : face_at_keys[key]->meshes[i].positions) radius = std::max(radius, (p - centroid).norm());
-    impl_->balls.push_back({centroid, radius + 1e-3});
+      return radius;
+    }));
   }
   for (std::size_t h = 0; h < face.hairs.size(); ++h) {
-    const auto& hair = face.hairs[h];
-    if (hair.points.empty()) continue;
-    Vec3 centroid = Vec3::Zero();
-    for (const auto& p : hair.points) centroid += p / static_cast<double>(hair.points.size());
-    double radius = 0.0;
-    for (std::size_t key = 0; key < key_count; ++key) {
+    if (face.hairs[h].points.empty()) continue;
+    balls.push_back(ball_over_keys(face.hairs[h].points, key_count, [&](std::size_t key, const Vec3& centroid) {
       const auto& at_key = face_at_keys[key]->hairs[h];
+      double radius = 0.0;
       for (std::size_t i = 0; i < at_key.points.size(); ++i)
         radius = std::max(radius, (at_key.points[i] - centroid).norm() + at_key.radii_mm[i]);
-    }
-    impl_->balls.push_back({centroid, radius + 1e-3});
+      return radius;
+    }));
   }
-  // The face's meshes as Embree triangle geometry: static, or one vertex buffer per key
-  // (Embree's linear motion blur, the ray's time in [0, 1] across the keys).
-  impl_->meshes = meshes;
-  impl_->mesh_keys.assign(meshes.size(), {});
-  d.has_meshes = !meshes.empty();
+}
+
+/// The face's meshes as Embree triangle geometry: static, or one vertex buffer per key
+/// (Embree's linear motion blur, the ray's time in [0, 1] across the keys).
+void RayTracer::Impl::add_meshes(const std::vector<const model::Face*>& face_at_keys) {
+  const std::size_t key_count = face_at_keys.size();
+  meshes = face_at_keys.front()->meshes;
+  mesh_keys.assign(meshes.size(), {});
+  data.has_meshes = !meshes.empty();
   for (std::size_t i = 0; i < meshes.size(); ++i) {
-    const auto& mesh = impl_->meshes[i];
+    const auto& mesh = meshes[i];
     bool moves = false;
     for (std::size_t key = 1; key < key_count; ++key) {
       const auto& at_key = face_at_keys[key]->meshes[i];
@@ -454,11 +522,11 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     }
     if (moves)
       for (std::size_t key = 0; key < key_count; ++key) {
-        impl_->mesh_keys[i].positions.push_back(face_at_keys[key]->meshes[i].positions);
-        impl_->mesh_keys[i].normals.push_back(face_at_keys[key]->meshes[i].normals);
+        mesh_keys[i].positions.push_back(face_at_keys[key]->meshes[i].positions);
+        mesh_keys[i].normals.push_back(face_at_keys[key]->meshes[i].normals);
       }
-    impl_->face_moves = impl_->face_moves || moves;
-    RTCGeometry tri = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    face_moves = face_moves || moves;
+    RTCGeometry tri = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     const std::size_t steps = moves ? key_count : 1;
     if (moves) rtcSetGeometryTimeStepCount(tri, static_cast<unsigned>(steps));
     for (std::size_t step = 0; step < steps; ++step) {
@@ -473,14 +541,19 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
       for (int a = 0; a < 3; ++a) indices[3 * t + a] = static_cast<unsigned>(mesh.triangles[t][a]);
     rtcCommitGeometry(tri);
-    impl_->mesh_geometry_ids.push_back(rtcAttachGeometry(impl_->scene, tri));
+    mesh_geometry_ids.push_back(rtcAttachGeometry(scene, tri));
     rtcReleaseGeometry(tri);
   }
-  // The hairs as one geometry of round linear curves: control points (x, y, z, r), one index
-  // per segment (its first point), and flags telling each segment its neighbours, so that
-  // Embree joins a hair's segments and caps only its ends; one vertex buffer per key when any
-  // hair moves.
-  d.has_meshes = d.has_meshes || !face.hairs.empty();
+}
+
+/// The hairs as one geometry of round linear curves: control points (x, y, z, r), one index
+/// per segment (its first point), and flags telling each segment its neighbours, so that
+/// Embree joins a hair's segments and caps only its ends; one vertex buffer per key when any
+/// hair moves.
+void RayTracer::Impl::add_hairs(const std::vector<const model::Face*>& face_at_keys) {
+  const std::size_t key_count = face_at_keys.size();
+  const model::Face& face = *face_at_keys.front();
+  data.has_meshes = data.has_meshes || !face.hairs.empty();
   std::size_t hair_points = 0, hair_segments = 0;
   bool hairs_move = false;
   for (std::size_t h = 0; h < face.hairs.size(); ++h) {
@@ -496,53 +569,44 @@ RayTracer::RayTracer(const std::vector<std::vector<const model::Eye*>>& eyes_at_
       hair_segments += hair.points.size() - 1;
     }
   }
-  impl_->face_moves = impl_->face_moves || hairs_move;
-  if (hair_segments > 0) {
-    RTCGeometry curves = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
-    const std::size_t steps = hairs_move ? key_count : 1;
-    if (hairs_move) rtcSetGeometryTimeStepCount(curves, static_cast<unsigned>(steps));
-    for (std::size_t step = 0; step < steps; ++step) {
-      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-          curves, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step), RTC_FORMAT_FLOAT4, 4 * sizeof(float), hair_points));
-      std::size_t v = 0;
-      for (const auto& hair : face_at_keys[step]->hairs) {
-        if (hair.points.size() < 2) continue;
-        for (std::size_t i = 0; i < hair.points.size(); ++i) {
-          for (int a = 0; a < 3; ++a) vertices[4 * (v + i) + a] = static_cast<float>(hair.points[i][a]);
-          vertices[4 * (v + i) + 3] = static_cast<float>(hair.radii_mm[i]);
-        }
-        v += hair.points.size();
-      }
-    }
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        curves, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), hair_segments));
-    auto* flags = static_cast<unsigned char*>(rtcSetNewGeometryBuffer(
-        curves, RTC_BUFFER_TYPE_FLAGS, 0, RTC_FORMAT_UCHAR, sizeof(unsigned char), hair_segments));
-    std::size_t v = 0, seg = 0;
-    for (const auto& hair : face.hairs) {
+  face_moves = face_moves || hairs_move;
+  if (hair_segments == 0) return;
+  RTCGeometry curves = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
+  const std::size_t steps = hairs_move ? key_count : 1;
+  if (hairs_move) rtcSetGeometryTimeStepCount(curves, static_cast<unsigned>(steps));
+  for (std::size_t step = 0; step < steps; ++step) {
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(curves, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
+                                                                 RTC_FORMAT_FLOAT4, 4 * sizeof(float), hair_points));
+    std::size_t v = 0;
+    for (const auto& hair : face_at_keys[step]->hairs) {
       if (hair.points.size() < 2) continue;
-      for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
-        indices[seg] = static_cast<unsigned>(v + i);
-        unsigned char f = 0;
-        if (i > 0) f |= RTC_CURVE_FLAG_NEIGHBOR_LEFT;
-        if (i + 2 < hair.points.size()) f |= RTC_CURVE_FLAG_NEIGHBOR_RIGHT;
-        flags[seg] = f;
-        ++seg;
+      for (std::size_t i = 0; i < hair.points.size(); ++i) {
+        for (int a = 0; a < 3; ++a) vertices[4 * (v + i) + a] = static_cast<float>(hair.points[i][a]);
+        vertices[4 * (v + i) + 3] = static_cast<float>(hair.radii_mm[i]);
       }
       v += hair.points.size();
     }
-    rtcCommitGeometry(curves);
-    impl_->hair_geometry_id = rtcAttachGeometry(impl_->scene, curves);
-    rtcReleaseGeometry(curves);
   }
-  rtcCommitScene(impl_->scene);
-  if (!impl_->error.empty()) throw std::runtime_error(impl_->error);
-}
-
-RayTracer::~RayTracer() {
-  if (impl_->eye_scene) rtcReleaseScene(impl_->eye_scene);
-  if (impl_->scene) rtcReleaseScene(impl_->scene);
-  if (impl_->device) rtcReleaseDevice(impl_->device);
+  auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+      curves, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned), hair_segments));
+  auto* flags = static_cast<unsigned char*>(rtcSetNewGeometryBuffer(
+      curves, RTC_BUFFER_TYPE_FLAGS, 0, RTC_FORMAT_UCHAR, sizeof(unsigned char), hair_segments));
+  std::size_t v = 0, seg = 0;
+  for (const auto& hair : face.hairs) {
+    if (hair.points.size() < 2) continue;
+    for (std::size_t i = 0; i + 1 < hair.points.size(); ++i) {
+      indices[seg] = static_cast<unsigned>(v + i);
+      unsigned char f = 0;
+      if (i > 0) f |= RTC_CURVE_FLAG_NEIGHBOR_LEFT;
+      if (i + 2 < hair.points.size()) f |= RTC_CURVE_FLAG_NEIGHBOR_RIGHT;
+      flags[seg] = f;
+      ++seg;
+    }
+    v += hair.points.size();
+  }
+  rtcCommitGeometry(curves);
+  hair_geometry_id = rtcAttachGeometry(scene, curves);
+  rtcReleaseGeometry(curves);
 }
 
 namespace {
