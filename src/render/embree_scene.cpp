@@ -37,12 +37,20 @@ static_assert(std::is_standard_layout_v<QueryContext>);
 /// One analytic surface of the scene.
 struct Primitive {
   Surface surface;
+  Shape shape;        // the surface row's shape, clip and anchor, at hand for the queries
+  Clip clip;
+  Vec3 EyePose::*anchor;
   Vec3 centre;        // an LED's centre (an eye's surfaces take theirs from its pose)
   double radius;      // sphere radius, or the iris radius
   int led_index = -1;
   int eye = 0;        // which eye (for the eye's surfaces)
   Vec3 lower = Vec3::Zero(), upper = Vec3::Zero();  // its axis-aligned bounding box
 };
+
+Primitive primitive_of(Surface surface, const Vec3& centre, double radius, int led_index, int eye) {
+  const SurfaceRow& row = surface_row(surface);
+  return {surface, row.shape, row.clip, row.anchor, centre, radius, led_index, eye};
+}
 
 /// Box of a disc of radius r around c with unit normal a: half-extent r sqrt(1 - a_i^2).
 void disc_box(const Vec3& c, const Vec3& a, double r, Vec3& lower, Vec3& upper) {
@@ -110,8 +118,7 @@ const EyePose& pose_of(const SceneData& data, const Primitive& prim, const Query
 /// A primitive's centre: the LED's, or from its eye's pose (the corneal or eyeball sphere's
 /// centre, the pupil centre for the iris plane).
 const Vec3& centre_of(const Primitive& prim, const EyePose& pose) {
-  const auto anchor = surface_row(prim.surface).anchor;
-  return anchor ? pose.*anchor : prim.centre;
+  return prim.anchor ? pose.*prim.anchor : prim.centre;
 }
 
 /// Tests one primitive: records its nearest valid hit in (t_min, t_best).
@@ -122,19 +129,18 @@ void intersect_primitive(const SceneData& data, int index, QueryContext& ctx) {
   const EyeData& shape = data.eyes[prim.eye];
   const Vec3& o = ctx.origin;
   const Vec3& d = ctx.dir;
-  const SurfaceRow& row = surface_row(prim.surface);
-  switch (row.shape) {
+  switch (prim.shape) {
     case Shape::sphere: {
       double t[2];
       if (!sphere_roots(o, d, centre, prim.radius, t[0], t[1])) return;
       for (const double ti : t) {
         if (!(ti > ctx.t_min && ti < ctx.t_best)) continue;
-        if (row.clip != Clip::none) {
+        if (prim.clip != Clip::none) {
           const Vec3 p = o + ti * d;
-          if (row.clip == Clip::beyond_limbus &&
+          if (prim.clip == Clip::beyond_limbus &&
               (p - eye.cornea_centre).dot(eye.optical_axis) <= shape.limbus_z_rel_cornea)
             continue;  // the part of the corneal sphere inside the eyeball is not a surface
-          if (row.clip == Clip::outside_cornea &&
+          if (prim.clip == Clip::outside_cornea &&
               (p - eye.cornea_centre).squaredNorm() <= shape.cornea_radius * shape.cornea_radius)
             continue;  // the part of the eyeball sphere under the cornea is not a surface
         }
@@ -169,7 +175,7 @@ SurfaceHit complete_hit(const SceneData& data, const QueryContext& ctx) {
   h.t = ctx.t_best;
   h.point = ctx.origin + ctx.t_best * ctx.dir;
   h.led_index = prim.led_index;
-  if (surface_row(prim.surface).shape == Shape::iris_plane) {
+  if (prim.shape == Shape::iris_plane) {
     const double rho = (h.point - centre).norm();
     h.surface = rho < data.eyes[prim.eye].pupil_radius ? Surface::pupil : Surface::iris;
     h.normal = eye.optical_axis;
@@ -369,7 +375,7 @@ std::vector<EyeMotion> RayTracer::Impl::add_eyes(const std::vector<const model::
     data.eyes.push_back(e);
     for (const SurfaceRow& row : surface_rows)
       if (row.eye_primitive)
-        data.primitives.push_back({row.surface, Vec3::Zero(), g.*row.radius, -1, static_cast<int>(k)});
+        data.primitives.push_back(primitive_of(row.surface, Vec3::Zero(), g.*row.radius, -1, static_cast<int>(k)));
     EyeMotion& m = motion[k];
     m.reach = std::max({g.eyeball_radius_mm, g.apex_z_mm(), std::hypot(g.iris_radius_mm, g.iris_plane_z_mm())});
     for (std::size_t i = 0; i < sweep.size(); ++i) {
@@ -385,8 +391,8 @@ std::vector<EyeMotion> RayTracer::Impl::add_eyes(const std::vector<const model::
 
 void RayTracer::Impl::add_leds(const std::vector<model::Led>& leds) {
   for (std::size_t i = 0; i < leds.size(); ++i)
-    data.primitives.push_back({Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
-                               static_cast<int>(i)});
+    data.primitives.push_back(primitive_of(Surface::led, leds[i].position_world(), leds[i].parameters().radius_mm,
+                                           static_cast<int>(i), 0));
 }
 
 /// Every primitive's axis-aligned box: exact for a still eye and the LEDs; for an eye in
