@@ -85,107 +85,17 @@ struct Integrator::PathState {
   int events = 0;
 };
 
-PixelLensInverse::PixelLensInverse(const model::Camera& camera, int x, int y) : camera_(camera), x_(x), y_(y) {
-  const auto centre = camera.pixel_to_normalized(Vec2(x, y));
-  if (!centre) return;
-  const core::Mat2 inverse_jacobian = camera.pixel_jacobian(*centre).inverse();
-  if (!inverse_jacobian.allFinite()) return;
-  for (int j = 0; j < 3; ++j)
-    for (int i = 0; i < 3; ++i) {
-      const Vec2 offset(0.5 * (i - 1), 0.5 * (j - 1));
-      const auto m = camera.pixel_to_normalized(Vec2(x, y) + offset, *centre + inverse_jacobian * offset);
-      if (!m) return;
-      nodes_[j][i] = *m;
-    }
-  // The interpolation error peaks between the nodes: project the interpolant forward at the
-  // four points (+-1/4, +-1/4) and use it only when all of them land within 1e-6 px of where
-  // they should (strong distortion near the fold may not; tested over the whole square).
-  valid_ = true;
-  interpolated_ = true;
-  for (const double du : {-0.25, 0.25})
-    for (const double dv : {-0.25, 0.25}) {
-      const Vec2 p(x + du, y + dv);
-      if ((camera.normalized_to_pixel(interpolate(p)) - p).norm() > 1e-6) {
-        interpolated_ = false;
-        return;
-      }
-    }
+namespace {
+/// The coated diffuse materials, by surface (none for the other shadings).
+std::array<std::optional<CoatedDiffuse>, surface_count> coated_materials(const MaterialParameters& materials) {
+  std::array<std::optional<CoatedDiffuse>, surface_count> out;
+  for (const SurfaceRow& row : surface_rows)
+    if (row.shading == Shading::coated_diffuse)
+      out[static_cast<std::size_t>(row.surface)].emplace(
+          materials.*row.albedo, row.coat == Coat::tear_film ? materials.tear_film_index : 1.0);
+  return out;
 }
-
-Vec2 PixelLensInverse::interpolate(const Vec2& p_img) const {
-  // Lagrange basis on the nodes -1/2, 0, 1/2.
-  const double u = p_img.x() - x_, v = p_img.y() - y_;
-  const double lu[3] = {2.0 * u * (u - 0.5), 1.0 - 4.0 * u * u, 2.0 * u * (u + 0.5)};
-  const double lv[3] = {2.0 * v * (v - 0.5), 1.0 - 4.0 * v * v, 2.0 * v * (v + 0.5)};
-  Vec2 m = Vec2::Zero();
-  for (int j = 0; j < 3; ++j)
-    for (int i = 0; i < 3; ++i) m += (lu[i] * lv[j]) * nodes_[j][i];
-  return m;
-}
-
-double PixelLensInverse::radius() const {
-  // The nodes bound the mapped square up to the curvature of the map between them (~1e-7 of
-  // a pixel); 1 % and 1e-12 of margin cover it many times over.
-  double r = 0.0;
-  for (const auto& row : nodes_)
-    for (const auto& m : row) r = std::max(r, (m - nodes_[1][1]).norm());
-  return 1.01 * r + 1e-12;
-}
-
-bool pixel_bundle_misses(const model::Camera& camera, const PixelLensInverse& inverse, bool depth_of_field,
-                         const std::vector<BoundingSphere>& balls) {
-  if (!inverse.valid()) return false;
-  const auto& p = camera.parameters();
-  const bool thin_lens = depth_of_field && p.f_number > 0.0 && p.focal_length_mm > 0.0;
-  const double lens_radius = thin_lens ? p.focal_length_mm / (2.0 * p.f_number) : 0.0;
-  const double z_focus = thin_lens ? p.focus_distance_mm : 1.0;
-  const Vec2 m = inverse.centre();
-  const double spread = inverse.radius();
-  auto width = [&](double z) { return lens_radius * std::abs(1.0 - z / z_focus) + z * spread; };
-  for (const auto& ball : balls) {
-    const Vec3 c = camera.to_camera(ball.centre);
-    // Rays run from the lens plane z = 0 forwards.
-    const double z0 = std::max(0.0, c.z() - ball.radius), z1 = c.z() + ball.radius;
-    if (z1 <= 0.0) continue;
-    // A bundle point P at depth z is within w(z) of the central ray's point P0(z); inside the
-    // ball |P - c| <= radius, so |P0(z) - c| <= radius + w(z), which cannot be when the
-    // central ray's line passes farther than radius + max w from c.
-    const Vec3 u = Vec3(m.x(), m.y(), 1.0).normalized();
-    const double distance = (c - c.dot(u) * u).norm();
-    const double w = std::max(width(z0), width(z1));  // w is convex in z
-    // 1e-9 mm of margin for rounding.
-    if (!(distance > ball.radius + w + 1e-9)) return false;
-  }
-  return true;
-}
-
-std::optional<Vec2> PixelLensInverse::operator()(const Vec2& p_img) const {
-  if (!interpolated_) return camera_.pixel_to_normalized(p_img);
-  return interpolate(p_img);
-}
-
-std::optional<CameraRay> camera_ray(const model::Camera& camera, const Vec2& p_img,
-                                    const Vec2& u_lens, bool depth_of_field) {
-  const auto m = camera.pixel_to_normalized(p_img);
-  if (!m) return std::nullopt;
-  return camera_ray_from_normalized(camera, *m, u_lens, depth_of_field);
-}
-
-CameraRay camera_ray_from_normalized(const model::Camera& camera, const Vec2& m, const Vec2& u_lens,
-                                     bool depth_of_field) {
-  const Vec3 d_cam(m.x(), m.y(), 1.0);
-  const auto& p = camera.parameters();
-  if (!depth_of_field || p.f_number <= 0.0 || p.focal_length_mm <= 0.0)
-    return CameraRay{camera.position_world(), unit(camera.direction_to_world(d_cam))};
-  // Thin lens: aperture radius f / (2 N); the ray through the lens point aims at the point
-  // the pinhole ray meets on the plane of focus, which is therefore imaged sharply at p_img.
-  const double lens_radius = p.focal_length_mm / (2.0 * p.f_number);
-  const Vec2 disc = sample_concentric_disc(u_lens) * lens_radius;
-  const Vec3 on_lens(disc.x(), disc.y(), 0.0);
-  const Vec3 in_focus = d_cam * p.focus_distance_mm;
-  return CameraRay{camera.position_world() + camera.direction_to_world(on_lens),
-                   unit(camera.direction_to_world(in_focus - on_lens))};
-}
+}  // namespace
 
 Integrator::Integrator(const model::Camera& camera, const model::Eye& eye,
                        const std::vector<model::Led>& leds, const RayTracer& tracer,
@@ -207,9 +117,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       tracer_(tracer),
       materials_(materials),
       settings_(settings),
-      sclera_(materials.sclera_albedo, materials.tear_film_index),
-      skin_(materials.skin_albedo, 1.0),
-      hair_(materials.eyelash_albedo, 1.0),
+      coated_(coated_materials(materials)),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
   // Each eye its own procedural iris: the first from iris_texture_seed, the others from
   // seeds mixed from it (an iris image is shared).
@@ -222,8 +130,6 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
     throw std::invalid_argument("Integrator: an exposure motion needs its poses and non-negative times");
-  for (const auto& ball : tracer.bounding_balls()) bounds_.push_back({ball.centre, ball.radius});
-  for (const auto& ball : tracer.specular_bounding_balls()) specular_bounds_.push_back({ball.centre, ball.radius});
 }
 
 double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::Pcg32& rng) const {
@@ -250,8 +156,10 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       return radiance;
     }
     const double d_dot_n = d.dot(hit->normal);
-    switch (hit->surface) {
-      case Surface::led: {
+    const SurfaceRow& row = surface_row(hit->surface);
+    if (row.dark_behind && d_dot_n > 0.0) return radiance;  // the eye's dark interior
+    switch (row.shading) {
+      case Shading::emitter: {
         const double emitted = led_radiance(leds_[hit->led_index], -d);
         if (st.camera_chain) {
           radiance += beta * emitted;
@@ -267,18 +175,11 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
         }
         return radiance;
       }
-      case Surface::sclera:
-        if (d_dot_n > 0.0) return radiance;  // from inside: the eye's dark interior
-        return radiance + shade_sclera(*hit, d, beta, st, rng, sclera_);
-      case Surface::skin:
-        return radiance + shade_sclera(*hit, d, beta, st, rng, skin_);
-      case Surface::hair:
-        return radiance + shade_sclera(*hit, d, beta, st, rng, hair_);
-      case Surface::iris:
-      case Surface::pupil:
-        if (d_dot_n > 0.0) return radiance;  // the back of the iris plane
-        return radiance + shade_iris(*hit, d, beta, st, rng);
-      case Surface::cornea: {
+      case Shading::coated_diffuse:
+        return radiance + shade_coated_diffuse(*hit, row, d, beta, st, rng);
+      case Shading::through_cornea:
+        return radiance + shade_through_cornea(*hit, row, beta, st, rng);
+      case Shading::dielectric: {
         const Vec3& n = hit->normal;  // outward
         const Vec3 reflected = reflect(d, n);
         if (d_dot_n < 0.0) {
@@ -349,8 +250,9 @@ static bool roulette_bounce(double& beta, double scale, core::Pcg32& rng) {
   return true;
 }
 
-double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double beta, PathState st,
-                                core::Pcg32& rng, const CoatedDiffuse& material) const {
+double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceRow& row, const Vec3& d, double beta,
+                                        PathState st, core::Pcg32& rng) const {
+  const CoatedDiffuse& material = *coated_[static_cast<std::size_t>(row.surface)];
   // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
   if (!st.shade_diffuse && material.coat_index() == 1.0) return 0.0;
   // Skin and hair (single-precision triangles and curves) spawn their rays a little off the
@@ -358,7 +260,7 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
   // offset.
   SurfaceHit offset_hit;
   const SurfaceHit* hit_ptr = &hit_in;
-  if (hit_in.surface == Surface::skin || hit_in.surface == Surface::hair) {
+  if (!analytic(row.shape)) {
     // The side the ray came from is the geometric normal's (the shading normal, averaged over
     // sharp rims, can disagree); offset along it, and bend the shading normal to that side.
     offset_hit = hit_in;
@@ -367,7 +269,7 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
     offset_hit.point += 1e-4 * side;
     Vec3 shading = hit_in.normal;
     // Skin's pores and fine lines bend the shading normal (a bump map).
-    if (hit_in.surface == Surface::skin) {
+    if (row.bump) {
       if (st.head && !st.head->identity()) {
         // The detail is fixed on the skin: looked up where the point was at t = 0.
         const Vec3 start = st.head->to_start(hit_in.point);
@@ -428,22 +330,13 @@ double Integrator::shade_sclera(const SurfaceHit& hit_in, const Vec3& d, double 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
-  const Vec3 w = to_world(local, n);
   double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  PathState next = st;
-  next.camera_chain = false;
-  next.specular_since_diffuse = false;
-  next.last_bsdf_pdf = cosine_hemisphere_pdf(local.z());
-  next.last_point = hit.point;
-  next.inside = false;
-  ++next.bounces;
-  ++next.events;
-  return radiance + trace(hit.point, w, next_beta, next, rng);
+  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
 }
 
-double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta, PathState st,
-                              core::Pcg32& rng) const {
+double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double beta, PathState st,
+                                        core::Pcg32& rng) const {
   if (!st.shade_diffuse) return 0.0;
   const bool first_diffuse = st.camera_chain;
   if (first_diffuse) {
@@ -454,12 +347,12 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
   const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
   const auto& g = eye.geometry();
   const Vec3& n = hit.normal;  // towards the cornea
-  double albedo = materials_.pupil_albedo;
-  if (hit.surface == Surface::iris) {
+  double albedo = materials_.*row.albedo;
+  if (row.textured) {
     const Vec3 p_eye = eye.to_eye(hit.point);
     const double s = iris_texture_radius(hit.iris_radius_mm, g.pupil_radius_mm, g.iris_radius_mm);
-    albedo = std::min(1.0, materials_.iris_albedo *
-                               iris_textures_[hit.eye_index].relative_reflectance(s, std::atan2(p_eye.y(), p_eye.x())));
+    albedo = std::min(1.0, albedo * iris_textures_[hit.eye_index].relative_reflectance(
+                                        s, std::atan2(p_eye.y(), p_eye.x())));
   }
   double radiance = 0.0;
   // The LEDs through the cornea: manifold next-event estimation, itself subject to roulette
@@ -525,20 +418,25 @@ double Integrator::shade_iris(const SurfaceHit& hit, const Vec3& d, double beta,
       if (cached && !all_lit) (*cached)[0] = -1.0;
     }
   }
-  (void)d;
+  // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
   double next_beta = beta * albedo;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
+  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
+}
+
+double Integrator::diffuse_bounce(const Vec3& point, const Vec3& n, const Vec3& local, double beta,
+                                  const PathState& st, bool inside, core::Pcg32& rng) const {
   PathState next = st;
   next.camera_chain = false;
   next.specular_since_diffuse = false;
   next.last_bsdf_pdf = cosine_hemisphere_pdf(local.z());
-  next.last_point = hit.point;
-  next.inside = true;
+  next.last_point = point;
+  next.inside = inside;
   ++next.bounces;
   ++next.events;
-  return radiance + trace(hit.point, to_world(local, n), next_beta, next, rng);
+  return trace(point, to_world(local, n), beta, next, rng);
 }
 
 double Integrator::radiance(const Vec3& origin, const Vec3& direction, core::Pcg32& rng) const {
@@ -570,7 +468,7 @@ double Integrator::pixel(int x, int y) const {
   // to 1e-6 px between the nodes; where that fails, or a node has no inverse (beyond the
   // fold), each sample is inverted exactly.
   const PixelLensInverse lens_inverse(camera_, x, y);
-  if (settings_.skip_empty_pixels && pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, bounds_)) {
+  if (settings_.skip_empty_pixels && pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.bounding_balls())) {
     // Every sample would miss everything and return the background: the same sum.
     double sum = 0.0;
     for (int s = 0; s < settings_.samples_per_pixel; ++s) sum += settings_.background_radiance;
@@ -588,7 +486,7 @@ double Integrator::pixel(int x, int y) const {
   // add exactly 0 (bit-identical to tracing them).
   int samples = settings_.samples_per_pixel;
   if (settings_.skip_empty_pixels && settings_.background_radiance == 0.0 &&
-      pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, specular_bounds_))
+      pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.specular_bounding_balls()))
     samples = shading;
   PixelCache cache;
   cache.cornea_sampling.resize(leds_.size());

@@ -12,20 +12,12 @@
 #include "eyeray/model/eye.hpp"
 #include "eyeray/model/face_geometry.hpp"
 #include "eyeray/model/led.hpp"
+#include "eyeray/render/bounding_ball.hpp"
+#include "eyeray/render/surfaces.hpp"
 
 namespace eyeray::render {
 
 using core::Vec3;
-
-enum class Surface {
-  cornea,  ///< the corneal sphere inside the limbus (from outside or inside)
-  sclera,  ///< the eyeball sphere outside the corneal sphere (from outside or inside)
-  iris,    ///< the iris plane between pupil and iris radius
-  pupil,   ///< the pupil disc in the iris plane (the opening to the dark interior)
-  led,     ///< an LED's emitting sphere
-  skin,    ///< a triangle mesh of the face (eyelids), with interpolated smooth normals
-  hair,    ///< a hair of the face (an eyelash)
-};
 
 struct SurfaceHit {
   Surface surface = Surface::cornea;
@@ -41,12 +33,6 @@ struct SurfaceHit {
   /// decides the side; `normal` is then the interpolated shading normal, on the same side.
   /// For Surface::hair: the surface's normal, both fields alike.
   Vec3 geometric_normal = Vec3::Zero();
-};
-
-/// Where an eye's surfaces are at one moment (world, mm): what the ray queries need of it.
-struct EyePose {
-  Vec3 cornea_centre, eyeball_centre, pupil_centre, optical_axis;
-  static EyePose of(const model::Eye& eye);
 };
 
 /// One moment of a scene in motion, for the queries traced at it: the eyes' poses (in the
@@ -97,16 +83,11 @@ class RayTracer {
                                                     double t_max = 1e30, const Instant* at = nullptr) const;
   /// Whether the scene holds any of the face (meshes or hairs).
   bool has_face() const;
-  /// Balls (centre, radius; world, mm) that together contain every surface of the scene (at
-  /// every moment, in motion).
-  struct Ball {
-    Vec3 centre;
-    double radius;
-  };
-  const std::vector<Ball>& bounding_balls() const;
+  /// Balls that together contain every surface of the scene (at every moment, in motion).
+  const std::vector<BoundingBall>& bounding_balls() const;
   /// The balls of the surfaces with a specular part or emission (the eye and the LEDs),
   /// the first of bounding_balls(); the face (skin, hair) is purely diffuse.
-  const std::vector<Ball>& specular_bounding_balls() const;
+  const std::vector<BoundingBall>& specular_bounding_balls() const;
 
   /// Whether any surface lies along origin + t dir with t in (t_min, t_max).
   bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30,
