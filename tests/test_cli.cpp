@@ -170,11 +170,18 @@ TEST(Cli, NumberOverflowInASceneExitsWith2NamingTheFile) {
   EXPECT_TRUE(contains(r.err, scene.string() + ": ")) << describe(r);
 }
 
-TEST(Cli, UsageErrorsAreNotSuccess) {
-  const CliResult none = run("");
-  EXPECT_NE(none.exit_code, 0) << describe(none);
-  const CliResult no_scene = run("truth");
-  EXPECT_NE(no_scene.exit_code, 0) << describe(no_scene);
+// Usage errors are bad input: exit 2 (as documented), not CLI11's own codes (105 for a value
+// out of range, 106 for a missing subcommand); --help and --version are success.
+TEST(Cli, UsageErrorsExitWith2) {
+  for (const std::string command : {"", "truth", "bogus", "render x.json -o out --spp 0", "render x.json --threads 0 -o out",
+                                    "truth x.json --no-such-option"}) {
+    const CliResult r = run(command);
+    EXPECT_EQ(r.exit_code, 2) << command << ": " << describe(r);
+    EXPECT_FALSE(r.err.empty()) << command;
+  }
+  EXPECT_EQ(run("--help").exit_code, 0);
+  EXPECT_EQ(run("render --help").exit_code, 0);
+  EXPECT_EQ(run("--version").exit_code, 0);
 }
 
 // ---- truth --------------------------------------------------------------------------------

@@ -398,7 +398,14 @@ int main(int argc, char** argv) {
   add_dataset(app, dataset, dataset_cmd, merge_cmd);
   add_export(app, export_args, etsimul_cmd);
 
-  CLI11_PARSE(app, argc, argv);
+  // CLI11's own exit codes (105 for a value out of range, 106 ...) are not eyeray's: a usage
+  // error is bad input, exit 2, with CLI11's message; --help and --version exit 0.
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
 
   if (merge_cmd->parsed()) return guarded("dataset merge", "", [&] { return run_dataset_merge(dataset); });
   if (dataset_cmd->parsed()) {
