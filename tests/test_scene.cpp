@@ -1189,4 +1189,35 @@ TEST(SceneRules, CameraOutsideLedsAndLedsApart) {
   accepted(R"({"leds": [{"position_mm": [0, 30, 40]}, {"position_mm": [0, 32.01, 40]}]})");
 }
 
+// User text in messages (issue 14): keys and values are quoted with their control characters
+// escaped (a key holding a newline or a terminal escape cannot forge a line of the report or
+// colour the terminal), and long text is cut at 200 characters.
+TEST(SceneMessages, UserTextIsEscapedAndCut) {
+  const auto parse_messages = [](const std::string& json) -> std::vector<std::string> {
+    try {
+      eyeray::scene::parse_scene(eyeray::scene::Json::parse(json), ".");
+    } catch (const ValidationError& e) {
+      return e.messages();
+    }
+    return {};
+  };
+  const auto forged = parse_messages(R"({"eye": {"x\ny: fake problem\u001b[31m": 1}})");
+  ASSERT_EQ(forged.size(), 1u);
+  EXPECT_EQ(forged[0].find('\n'), std::string::npos) << forged[0];
+  EXPECT_EQ(forged[0].find('\x1b'), std::string::npos) << forged[0];
+  EXPECT_EQ(forged[0].rfind("eye.\"x\\ny: fake problem\\u001b[31m\": unknown key", 0), 0u) << forged[0];
+  const std::string long_name(1000, 'a');
+  const auto cut = parse_messages(R"({"eyelids": {}, "head_mesh": {"file": ")" + long_name + R"(.obj"}})");
+  ASSERT_FALSE(cut.empty());
+  EXPECT_NE(cut[0].find("head_mesh.file = \"" + std::string(199, 'a') + "..."), std::string::npos) << cut[0];
+  EXPECT_EQ(cut[0].find(std::string(201, 'a')), std::string::npos);
+  const auto long_key = parse_messages(R"({"eye": {")" + long_name + R"(": 1}})");
+  ASSERT_EQ(long_key.size(), 1u);
+  EXPECT_LT(long_key[0].size(), 600u) << long_key[0].substr(0, 300);
+  // A non-ASCII value is shown escaped, as JSON.
+  const auto unicode = parse_messages(R"({"eye": {"preset": "\u00e9\u0007"}})");
+  ASSERT_FALSE(unicode.empty());
+  EXPECT_NE(unicode[0].find("\"\\u00e9\\u0007\""), std::string::npos) << unicode[0];
+}
+
 }  // namespace

@@ -1,6 +1,8 @@
 // Validated JSON reading (see json_reader.hpp).
 #include "eyeray/scene/json_reader.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -40,7 +42,21 @@ std::string show(const Json& value) {
     return value.is_array()
                ? "(an array of " + std::to_string(value.size()) + (value.size() == 1 ? " element)" : " elements)")
                : "(an object with " + std::to_string(value.size()) + (value.size() == 1 ? " key)" : " keys)");
-  std::string text = value.dump();
+  // ASCII only, control characters escaped: user text cannot forge a line of the report.
+  std::string text = value.dump(-1, ' ', true, Json::error_handler_t::replace);
+  if (text.size() > 200) text = text.substr(0, 200) + "...";
+  return text;
+}
+
+std::string show_key(const std::string& key) {
+  // A plain key (printable ASCII, no quote or backslash, not too long) as it is; anything else
+  // JSON-quoted, which escapes control characters (no terminal escape or newline can forge a
+  // line of the report), and cut at 200 characters.
+  const bool plain = !key.empty() && key.size() <= 200 && std::all_of(key.begin(), key.end(), [](char c) {
+    return c > 0x20 && c < 0x7f && c != '"' && c != '\\';
+  });
+  if (plain) return key;
+  std::string text = Json(key).dump(-1, ' ', true, Json::error_handler_t::replace);
   if (text.size() > 200) text = text.substr(0, 200) + "...";
   return text;
 }
@@ -223,7 +239,7 @@ void ObjectReader::finish() {
   for (const auto& k : known_) allowed += (allowed.empty() ? "" : ", ") + k;
   for (const auto& item : object_->items()) {
     if (!known_.contains(item.key()))
-      problems_.add(path_of(item.key()) + ": unknown key (allowed here: " + allowed + ")");
+      problems_.add(path_of(show_key(item.key())) + ": unknown key (allowed here: " + allowed + ")");
   }
 }
 

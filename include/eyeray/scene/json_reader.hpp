@@ -40,6 +40,9 @@ class Problems {
 };
 
 /// Renders a value for an error message (compact JSON, strings quoted).
+/// A key of the user's file for a message: as it is when plain, else JSON-quoted (control
+/// characters escaped) and cut at 200 characters.
+std::string show_key(const std::string& key);
 std::string show(const Json& value);
 /// A computed number for a message: rounded to 10 significant digits so that round-off
 /// (5.6 + 7.8 = 13.399999999999999) does not show; JSON form, so 6 prints as 6.0.

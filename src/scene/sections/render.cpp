@@ -45,8 +45,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   if (mp.iris_texture == "image" && !image) {
     m.problems().add(m.path_of("iris_image") + ": required when iris_texture is \"image\"");
   } else if (image && mp.iris_texture != "image") {
-    m.problems().add(m.path_of("iris_image") + " = \"" + *image +
-                     "\": only allowed with iris_texture = \"image\"");
+    m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": only allowed with iris_texture = \"image\"");
   } else if (image) {
     const std::filesystem::path file = std::filesystem::path(*image).is_absolute()
                                            ? std::filesystem::path(*image)
@@ -63,9 +62,9 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
         sum += v;
       }
       if (!(sum > 0.0))
-        m.problems().add(m.path_of("iris_image") + " = \"" + *image + "\": the image is black");
+        m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": the image is black");
     } catch (const std::exception& e) {
-      m.problems().add(m.path_of("iris_image") + " = \"" + *image + "\": cannot be read: " + e.what());
+      m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": cannot be read: " + e.what());
     }
   }
   m.finish();
