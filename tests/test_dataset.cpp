@@ -460,4 +460,25 @@ TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
   EXPECT_EQ(contents(dir / "out"), reference);
 }
 
+// A link planted as one of the dataset's subdirectories (images -> someone's folder) is
+// refused when the directory is claimed or resumed; nothing is written through it.
+TEST(DatasetRun, ALinkedSubdirectoryIsRefused) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 1);
+  fs::create_directories(dir / "victim");
+  write_text(dir / "victim" / "photo.png", "precious");
+  fs::create_directories(dir / "out");
+  fs::create_directory_symlink(dir / "victim", dir / "out" / "images");
+  pipeline::DatasetOptions options;
+  options.output_directory = dir / "out";
+  try {
+    pipeline::run_dataset(spec, options);
+    FAIL() << "a linked images directory was written into";
+  } catch (const eyeray::core::ValidationError& e) {
+    EXPECT_NE(e.messages().front().find("images: not a directory of its own"), std::string::npos) << e.messages().front();
+  }
+  EXPECT_EQ(contents(dir / "victim").size(), 1u);
+  EXPECT_EQ(read_text(dir / "victim" / "photo.png"), "precious");
+}
+
 }  // namespace

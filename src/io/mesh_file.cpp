@@ -24,6 +24,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -184,7 +185,16 @@ model::TriangleMesh read_mesh_file(const std::filesystem::path& path, const Mesh
     const rlimit cpu{static_cast<rlim_t>(options.max_seconds), static_cast<rlim_t>(options.max_seconds) + 1};
     ::setrlimit(RLIMIT_CPU, &cpu);
 #if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's shadow memory already exceeds any such limit
-    const rlimit memory{static_cast<rlim_t>(options.max_memory_bytes), static_cast<rlim_t>(options.max_memory_bytes)};
+    // On top of what the child inherits (the parent's threads' stacks and arenas, its scene):
+    // the address space now, from /proc/self/statm (pages), plus the allowance.
+    unsigned long long pages = 0;
+    if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(statm, "%llu", &pages) != 1) pages = 0;
+      std::fclose(statm);
+    }
+    const rlim_t limit = static_cast<rlim_t>(pages * static_cast<unsigned long long>(::sysconf(_SC_PAGESIZE)) +
+                                             options.max_memory_bytes);
+    const rlimit memory{limit, limit};
     ::setrlimit(RLIMIT_AS, &memory);
 #endif
     ::alarm(static_cast<unsigned>(options.max_seconds) + 2);  // wall time too (a blocked read)

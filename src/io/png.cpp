@@ -175,8 +175,16 @@ GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& 
     png_destroy_read_struct(&d.png, &d.info, nullptr);
     throw std::runtime_error(path.string() + ": cannot start PNG decoding");
   }
-  const bool ok = decode_gray(&d);
-  png_destroy_read_struct(&d.png, &d.info, nullptr);
+  // libpng's structures go however decoding ends (also by bad_alloc from a resize).
+  struct Release {
+    PngDecode& d;
+    ~Release() { png_destroy_read_struct(&d.png, &d.info, nullptr); }
+  };
+  bool ok = false;
+  {
+    const Release release{d};
+    ok = decode_gray(&d);
+  }
   if (!ok) throw std::runtime_error(path.string() + ": " + d.error);
   GrayImage out = std::move(d.image);
   const std::size_t count = static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height);

@@ -11,6 +11,8 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
+#include <random>
 #include <set>
 #include <sstream>
 #include <tuple>
@@ -594,6 +596,30 @@ std::optional<std::string> read_sample_file(const fs::path& p, std::uint64_t byt
   }
 }
 
+/// The subdirectories a dataset writes into are real directories, not links (a link planted
+/// as `images` would send the files, their renames and the leftovers' removal elsewhere).
+/// Checked when a directory is claimed; a link planted later, during a run, is not caught.
+void check_real_subdirectories(const fs::path& dir) {
+  std::vector<std::string> subdirectories{"records"};
+  for (const auto& kind : file_kinds) subdirectories.push_back(directory_of(kind));
+  for (const auto& sub : subdirectories) {
+    std::error_code ec;
+    const auto status = fs::symlink_status(dir / sub, ec);
+    if (fs::exists(status) && !fs::is_directory(status))
+      throw core::ValidationError({(dir / sub).string() + ": not a directory of its own (a link or a file); a dataset "
+                                   "writes only into real subdirectories"});
+  }
+}
+
+/// A run killed between its claim's temporary and the link left the temporary (and anything
+/// planted under such a name is no claim): once dataset.json stands, every claim temporary is
+/// stale (a claimant still at work finds dataset.json and compares), so they go, names only
+/// (unlink never follows a link), and a resumed directory is as if the kill never happened.
+void remove_stale_claims(const fs::path& dir) {
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path().filename().string().rfind(".dataset.json.claim.", 0) == 0) ::unlink(entry.path().c_str());
+}
+
 /// Creates the directory with its dataset.json, or checks that it holds the same dataset.
 /// The file is made by link(2) from a complete temporary, which fails if another run made it
 /// first: then that one is read and compared (two runs of different specs cannot both win).
@@ -604,24 +630,35 @@ void claim_directory(const fs::path& dir, const Json& identity) {
   if (!fs::exists(fs::symlink_status(file, ec))) {
     // The temporary is created exclusively and never through a link: a symbolic link planted
     // under its name is removed (the link, not its target) and the creation tried again.
-    const fs::path temporary = dir / (".dataset.json.claim." + std::to_string(::getpid()));
+    // A name of its own (pid and 64 random bits: runs in other pid namespaces on one volume
+    // cannot collide), created exclusively and never through a link.
+    fs::path temporary;
     const std::string text = identity.dump(2) + "\n";
-    if (!io::create_file_exclusively(temporary, text)) {
-      ::unlink(temporary.c_str());  // a leftover of this pid, or a planted link: the name, not its target
-      if (!io::create_file_exclusively(temporary, text))
-        throw std::runtime_error(temporary.string() + ": cannot create the file (taken)");
+    bool created = false;
+    for (int attempt = 0; attempt < 16 && !created; ++attempt) {
+      std::random_device entropy;
+      char suffix[40];
+      std::snprintf(suffix, sizeof suffix, "%d.%08x%08x", static_cast<int>(::getpid()), entropy(), entropy());
+      temporary = dir / (std::string(".dataset.json.claim.") + suffix);
+      created = io::create_file_exclusively(temporary, text);
     }
+    if (!created) throw std::runtime_error(temporary.string() + ": cannot create the file (taken)");
     const int linked = ::link(temporary.c_str(), file.c_str());
+    const int link_errno = errno;
     ::unlink(temporary.c_str());
-    if (linked == 0) return;
+    if (linked != 0 && link_errno != EEXIST)
+      throw std::runtime_error(file.string() + ": cannot be made (link: " + std::strerror(link_errno) +
+                               "; the file system must support hard links)");
+    if (linked == 0) {
+      remove_stale_claims(dir);
+      check_real_subdirectories(dir);
+      return;
+    }
   }
-  // A run killed between its temporary and the link left the temporary: once dataset.json
-  // stands, every claim temporary is stale (a claimant still at work finds dataset.json and
-  // compares), so they go, and a resumed directory is as if the kill never happened.
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.path().filename().string().rfind(".dataset.json.claim.", 0) == 0) ::unlink(entry.path().c_str());
+  remove_stale_claims(dir);
   if (!fs::is_regular_file(fs::symlink_status(file, ec)))
     throw core::ValidationError({file.string() + ": not a regular file (a dataset.json is never a link)"});
+  check_real_subdirectories(dir);
   const Json existing = scene::read_json_file(file);
   if (existing != identity) {
     const Json diff = Json::diff(existing, identity);
@@ -797,7 +834,8 @@ std::uint64_t missing_samples(const fs::path& dir, std::uint64_t count) {
 class SampleLocks {
  public:
   explicit SampleLocks(const fs::path& dataset_json) : fd_(::open(dataset_json.c_str(), O_RDWR | O_NOFOLLOW | O_CLOEXEC)) {
-    if (fd_ < 0) throw std::runtime_error(dataset_json.string() + ": cannot open for locking (" + std::strerror(errno) + ")");
+    if (fd_ < 0) throw std::runtime_error(dataset_json.string() + ": cannot open for locking (" + std::strerror(errno) +
+                                                "); a run needs write access to it to coordinate with other runs");
   }
   ~SampleLocks() { ::close(fd_); }
   SampleLocks(const SampleLocks&) = delete;
@@ -839,17 +877,18 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   const auto start = std::chrono::steady_clock::now();
   DatasetProgress progress{0, todo, 0.0};
   if (options.progress) options.progress(progress);
-  SampleLocks locks(dir / "dataset.json");
+  std::optional<SampleLocks> locks;  // opened only when there is a sample to render
   for (std::uint64_t i = options.shard.index; i < spec.count && report.rendered + report.busy < todo;
        i += options.shard.count) {
     if (sample_complete(dir, i, spec.count)) continue;
     // Under the sample's lock: its leftovers are a dead run's, never a live one's.
-    if (!locks.try_lock(i)) {
+    if (!locks) locks.emplace(dir / "dataset.json");
+    if (!locks->try_lock(i)) {
       ++report.busy;
       continue;
     }
     if (sample_complete(dir, i, spec.count)) {  // finished by another run meanwhile
-      locks.unlock(i);
+      locks->unlock(i);
       continue;
     }
     const std::string name = index_name(i, spec.count);
@@ -857,7 +896,7 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
     fs::remove(record_path(dir, i, spec.count), ignored);  // a record whose files are not all there
     remove_leftovers(dir, spec.files, name);
     render_sample(spec, base, dir, i);
-    locks.unlock(i);
+    locks->unlock(i);
     ++report.rendered;
     progress.done = report.rendered;
     progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -61,6 +61,13 @@ std::string show_key(const std::string& key) {
   return text;
 }
 
+std::string printable(const std::string& text) {
+  std::string quoted = Json(text).dump(-1, ' ', true, Json::error_handler_t::replace);
+  std::string inner = quoted.substr(1, quoted.size() - 2);  // without the quotes
+  if (inner.size() > 400) inner = inner.substr(0, 400) + "...";
+  return inner;
+}
+
 std::string show_number(double v) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.10g", v);

@@ -14,7 +14,7 @@ namespace eyeray::io {
 /// held to these limits).
 struct MeshReadOptions {
   std::uint64_t max_file_bytes = std::uint64_t{1} << 30;    ///< 1 GiB on disk
-  std::uint64_t max_memory_bytes = std::uint64_t{8} << 30;  ///< the importer's address space
+  std::uint64_t max_memory_bytes = std::uint64_t{8} << 30;  ///< the importer's address space, beyond what it inherits
   int max_seconds = 60;                                     ///< the importer's CPU (and wall) time
   /// References of the file to other files (glTF buffers and images, OBJ material libraries)
   /// are opened only inside the mesh's own folder, and only regular files.

@@ -43,6 +43,9 @@ class Problems {
 /// A key of the user's file for a message: as it is when plain, else JSON-quoted (control
 /// characters escaped) and cut at 200 characters.
 std::string show_key(const std::string& key);
+/// Any text for a message (a library's error, which may quote the user's file): control and
+/// non-ASCII characters escaped as in JSON, cut at 400 characters.
+std::string printable(const std::string& text);
 std::string show(const Json& value);
 /// A computed number for a message: rounded to 10 significant digits so that round-off
 /// (5.6 + 7.8 = 13.399999999999999) does not show; JSON form, so 6 prints as 6.0.

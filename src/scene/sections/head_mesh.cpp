@@ -21,7 +21,7 @@ std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::fi
     try {
       h.mesh = io::read_mesh_file(h.file);
     } catch (const std::exception& e) {
-      r.problems().add(r.path_of("file") + " = " + show(Json(*file)) + ": cannot be read as a mesh: " + e.what());
+      r.problems().add(r.path_of("file") + " = " + show(Json(*file)) + ": cannot be read as a mesh: " + printable(e.what()));
       ok = false;
     }
   }

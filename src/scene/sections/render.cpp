@@ -64,7 +64,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
       if (!(sum > 0.0))
         m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": the image is black");
     } catch (const std::exception& e) {
-      m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": cannot be read: " + e.what());
+      m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": cannot be read: " + printable(e.what()));
     }
   }
   m.finish();
