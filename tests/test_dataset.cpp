@@ -481,4 +481,24 @@ TEST(DatasetRun, ALinkedSubdirectoryIsRefused) {
   EXPECT_EQ(read_text(dir / "victim" / "photo.png"), "precious");
 }
 
+// A record that names fewer files than the dataset has (its own names, sizes and hashes all
+// right) is no complete sample: merge leaves it, resume redoes it.
+TEST(DatasetRun, ARecordNamingOnlySomeOfTheFilesIsNotComplete) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 2);
+  pipeline::DatasetOptions whole;
+  whole.output_directory = dir / "whole";
+  pipeline::run_dataset(spec, whole);
+  const auto reference = contents(dir / "whole");
+  const fs::path record_file = dir / "whole" / "records" / "000000.json";
+  Json record = Json::parse(read_text(record_file));
+  record["files"].erase("labels");
+  record["checks"].erase("labels");
+  write_text(record_file, record.dump() + "\n");
+  EXPECT_EQ(pipeline::merge_datasets({dir / "whole"}, dir / "merged"), 1u);
+  EXPECT_FALSE(fs::exists(dir / "merged" / "records" / "000000.json"));
+  EXPECT_EQ(pipeline::run_dataset(spec, whole).rendered, 1u);
+  EXPECT_EQ(contents(dir / "whole"), reference);
+}
+
 }  // namespace

@@ -771,7 +771,7 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
 
 /// Whether sample `index` is complete in `dir`: its record, and every file it names with the
 /// size and hash it records.
-bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t count) {
+bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t count, const std::vector<std::string>& kinds) {
   const fs::path record_file = record_path(dir, index, count);
   std::error_code ec;
   if (!fs::is_regular_file(fs::symlink_status(record_file, ec))) return false;
@@ -780,6 +780,10 @@ bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t cou
     const auto record_bytes = io::read_regular_file(record_file, 1u << 20);
     const Json record = Json::parse(std::string(record_bytes.begin(), record_bytes.end()));
     const std::string name = index_name(index, count);
+    // Every file of the dataset's kinds, no fewer and no others.
+    if (record.at("files").size() != kinds.size()) return false;
+    for (const auto& kind : kinds)
+      if (!record.at("files").contains(kind)) return false;
     for (const auto& [kind, file] : record.at("files").items()) {
       // Only the names this program writes (no "../", no absolute path, no other sample's).
       if (std::find(file_kinds.begin(), file_kinds.end(), kind) == file_kinds.end() ||
@@ -820,9 +824,9 @@ bool write_manifest_if_complete(const fs::path& dir, std::uint64_t count) {
   return true;
 }
 
-std::uint64_t missing_samples(const fs::path& dir, std::uint64_t count) {
+std::uint64_t missing_samples(const fs::path& dir, std::uint64_t count, const std::vector<std::string>& kinds) {
   std::uint64_t missing = 0;
-  for (std::uint64_t i = 0; i < count; ++i) missing += !sample_complete(dir, i, count);
+  for (std::uint64_t i = 0; i < count; ++i) missing += !sample_complete(dir, i, count, kinds);
   return missing;
 }
 
@@ -871,7 +875,7 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   // sample), then the others rendered.
   std::uint64_t todo = 0;
   for (std::uint64_t i = options.shard.index; i < spec.count; i += options.shard.count) {
-    if (sample_complete(dir, i, spec.count)) ++report.already_complete;
+    if (sample_complete(dir, i, spec.count, spec.files)) ++report.already_complete;
     else ++todo;
   }
   const auto start = std::chrono::steady_clock::now();
@@ -880,14 +884,14 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   std::optional<SampleLocks> locks;  // opened only when there is a sample to render
   for (std::uint64_t i = options.shard.index; i < spec.count && report.rendered + report.busy < todo;
        i += options.shard.count) {
-    if (sample_complete(dir, i, spec.count)) continue;
+    if (sample_complete(dir, i, spec.count, spec.files)) continue;
     // Under the sample's lock: its leftovers are a dead run's, never a live one's.
     if (!locks) locks.emplace(dir / "dataset.json");
     if (!locks->try_lock(i)) {
       ++report.busy;
       continue;
     }
-    if (sample_complete(dir, i, spec.count)) {  // finished by another run meanwhile
+    if (sample_complete(dir, i, spec.count, spec.files)) {  // finished by another run meanwhile
       locks->unlock(i);
       continue;
     }
@@ -922,10 +926,11 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
   }
   claim_directory(output, identity);
   const std::uint64_t count = identity.at("count").get<std::uint64_t>();
+  const auto kinds = identity.at("files").get<std::vector<std::string>>();
   for (std::uint64_t i = 0; i < count; ++i) {
     std::vector<fs::path> holders;
     for (const auto& in : inputs)
-      if (sample_complete(in, i, count)) holders.push_back(in);
+      if (sample_complete(in, i, count, kinds)) holders.push_back(in);
     if (holders.empty()) continue;
     // Every file of the sample as it was checked: the names this program writes, regular files
     // of the sizes and hashes their records give (sample_complete), read again here with the
@@ -956,7 +961,7 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
     }
   }
   write_manifest_if_complete(output, count);
-  return missing_samples(output, count);
+  return missing_samples(output, count, kinds);
 }
 
 }  // namespace eyeray::pipeline
