@@ -191,6 +191,14 @@ TEST(DatasetSpec, BadDistributionsAreRefusedNamingTheField) {
 
 const auto contents = eyeray::test_support::file_tree;
 
+/// Runs every sample of `spec` into `out`; the options, for running it again.
+pipeline::DatasetOptions run_whole(const pipeline::DatasetSpec& spec, const fs::path& out) {
+  pipeline::DatasetOptions options;
+  options.output_directory = out;
+  pipeline::run_dataset(spec, options);
+  return options;
+}
+
 const char* kParameters = R"("eye.gaze.horizontal_deg": {"uniform": [-15, 15]},
     "eye.gaze.vertical_deg": {"normal": {"mean": 0, "sigma": 5}},
     "eyelids.closedness": {"grid": [0.0, 0.3]},
@@ -311,9 +319,7 @@ TEST(DatasetSampling, FarTailsAndTiesToElements) {
 TEST(DatasetRun, ARecordWithoutItsFilesIsRedoneAndNotMerged) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 5);
-  pipeline::DatasetOptions whole;
-  whole.output_directory = dir / "whole";
-  pipeline::run_dataset(spec, whole);
+  const auto whole = run_whole(spec, dir / "whole");
   const auto reference = contents(dir / "whole");
   // Shards into two directories; one loses an image (its record stays), one a truth file is
   // altered: merging takes neither sample, and reports them missing.
@@ -351,9 +357,7 @@ TEST(DatasetRun, ARecordWithoutItsFilesIsRedoneAndNotMerged) {
 TEST(DatasetRun, ARecordNamingAnotherPlaceIsNeitherMergedNorTrusted) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 2);
-  pipeline::DatasetOptions whole;
-  whole.output_directory = dir / "in" / "whole";
-  pipeline::run_dataset(spec, whole);
+  const auto whole = run_whole(spec, dir / "in" / "whole");
   const auto reference = contents(dir / "in" / "whole");
   const fs::path record_file = dir / "in" / "whole" / "records" / "000001.json";
   Json record = Json::parse(read_text(record_file));
@@ -407,9 +411,7 @@ TEST(DatasetRun, PlantedLinksAreNeverFollowed) {
 TEST(DatasetRun, AClaimLeftByAKillIsCleanedOnResume) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 2);
-  pipeline::DatasetOptions options;
-  options.output_directory = dir / "out";
-  pipeline::run_dataset(spec, options);
+  const auto options = run_whole(spec, dir / "out");
   const auto reference = contents(dir / "out");
   write_text(dir / "out" / ".dataset.json.claim.99999", "{}");
   pipeline::run_dataset(spec, options);
@@ -422,9 +424,7 @@ TEST(DatasetRun, AClaimLeftByAKillIsCleanedOnResume) {
 TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 3);
-  pipeline::DatasetOptions whole;
-  whole.output_directory = dir / "whole";
-  pipeline::run_dataset(spec, whole);
+  const auto whole = run_whole(spec, dir / "whole");
   const auto reference = contents(dir / "whole");
   pipeline::DatasetOptions options;
   options.output_directory = dir / "out";
@@ -486,9 +486,7 @@ TEST(DatasetRun, ALinkedSubdirectoryIsRefused) {
 TEST(DatasetRun, ARecordNamingOnlySomeOfTheFilesIsNotComplete) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 2);
-  pipeline::DatasetOptions whole;
-  whole.output_directory = dir / "whole";
-  pipeline::run_dataset(spec, whole);
+  const auto whole = run_whole(spec, dir / "whole");
   const auto reference = contents(dir / "whole");
   const fs::path record_file = dir / "whole" / "records" / "000000.json";
   Json record = Json::parse(read_text(record_file));
