@@ -62,7 +62,7 @@ function(eyeray_module name)
 endfunction()
 
 eyeray_module(core
-  SOURCES src/core/errors.cpp src/core/math.cpp
+  SOURCES src/core/errors.cpp src/core/math.cpp src/core/sphere_overlaps.cpp
   PUBLIC_LIBS Eigen3::Eigen)
 eyeray_module(model
   SOURCES src/model/eye.cpp src/model/camera.cpp src/model/led.cpp src/model/motion.cpp

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 
+#include "eyeray/core/sphere_overlaps.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -111,5 +112,17 @@ void BM_GroundTruthNearEyeFace(benchmark::State& state) {
 BENCHMARK(BM_GroundTruthNearEyeFace)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// The LEDs-apart rule on a user-sized list (issue 14): n balls of radius 1 mm on a 3 mm
+// lattice, none touching; the pairwise test it replaced took 157 s at n = 100 000.
+void BM_LedsApart(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::vector<eyeray::core::Ball> balls;
+  for (int i = 0; i < n; ++i)
+    balls.push_back({eyeray::core::Vec3(3.0 * (i % 50), 3.0 * ((i / 50) % 50), 3.0 * (i / 2500)), 1.0});
+  for (auto _ : state) benchmark::DoNotOptimize(eyeray::core::overlapping_balls(balls));
+  state.SetComplexityN(n);
+}
+BENCHMARK(BM_LedsApart)->RangeMultiplier(10)->Range(1000, 100000)->Unit(benchmark::kMillisecond)->Complexity();
 
 BENCHMARK_MAIN();

@@ -1189,6 +1189,30 @@ TEST(SceneRules, CameraOutsideLedsAndLedsApart) {
   accepted(R"({"leds": [{"position_mm": [0, 30, 40]}, {"position_mm": [0, 32.01, 40]}]})");
 }
 
+// Issue 14: the LEDs-apart rule on a user-sized list. 100 000 LEDs on a 3 mm lattice (radius 1 mm)
+// are accepted (the pairwise test took 157 s); with 25 coincident pairs, the first 20 are named
+// in order and the rest counted.
+TEST(SceneRules, ManyLedsAreCheckedApartWithoutTestingEveryPair) {
+  auto lattice = [](int coincident_pairs) {
+    Json document = Json::object();
+    Json leds = Json::array();
+    for (int i = 0; i < 100000; ++i) {
+      const int x = i % 50, y = (i / 50) % 50, z = i / 2500;
+      leds.push_back({{"position_mm", {3.0 * x - 75.0, 3.0 * y - 75.0, 60.0 + 3.0 * z}}});
+    }
+    for (int k = 0; k < coincident_pairs; ++k) leds[2 * k + 1] = leds[2 * k];
+    document["leds"] = leds;
+    return document;
+  };
+  EXPECT_EQ(parse_scene(lattice(0)).leds.size(), 100000u);
+  const auto messages = problems_of_json(lattice(25));
+  ASSERT_EQ(messages.size(), 21u) << joined(messages);
+  for (int k = 0; k < 20; ++k)
+    EXPECT_EQ(messages[k].rfind("leds[" + std::to_string(2 * k + 1) + "].position_mm = ", 0), 0u) << messages[k];
+  EXPECT_NE(messages[0].find("overlaps that of leds[0] (centres 0.0 mm apart"), std::string::npos) << messages[0];
+  EXPECT_EQ(messages[20], "leds: 5 more pairs of LED spheres overlap; no two LED spheres may touch");
+}
+
 // User text in messages (issue 14): keys and values are quoted with their control characters
 // escaped (a key holding a newline or a terminal escape cannot forge a line of the report or
 // colour the terminal), and long text is cut at 200 characters.

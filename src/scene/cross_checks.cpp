@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "eyeray/core/sphere_overlaps.hpp"
 #include "sections/sections.hpp"
 
 namespace eyeray::scene::sections {
@@ -34,6 +35,32 @@ void check_outside(const SceneDescription& scene, const model::EyeParameters& ey
   }
   if (scene.eye.gaze.kind == model::GazeParameters::Kind::target)
     check_outside_eye("eye.gaze.target_mm", scene.eye.gaze.target_mm, eye, problems, 10.0);
+}
+
+/// C5: no two LED spheres touch. A scene may list very many LEDs, so the pairs come from a
+/// spatial grid, not a test of every pair; the first 20 are reported.
+void check_leds_apart(const std::vector<model::LedParameters>& leds, Problems& problems) {
+  std::vector<core::Ball> balls;
+  balls.reserve(leds.size());
+  for (const auto& led : leds) balls.push_back({led.position_mm, led.radius_mm});
+  const core::BallOverlaps overlaps = core::overlapping_balls(balls);
+  constexpr std::size_t most_reported = 20;
+  for (std::size_t n = 0; n < std::min(overlaps.pairs.size(), most_reported); ++n) {
+    const auto [i, j] = overlaps.pairs[n];
+    const auto& led = leds[i];
+    const auto& other = leds[j];
+    problems.add("leds[" + std::to_string(i) + "].position_mm = " + show_vec3(led.position_mm) +
+                 ": its sphere overlaps that of leds[" + std::to_string(j) + "] (centres " +
+                 num((led.position_mm - other.position_mm).norm()) + " mm apart, radii " + num(led.radius_mm) +
+                 " + " + num(other.radius_mm) + " mm)");
+  }
+  if (overlaps.truncated || overlaps.pairs.size() > most_reported)
+    problems.add("leds: " +
+                 (overlaps.truncated ? std::string("more LED spheres overlap (the search stopped at the first "
+                                                   "crowded region)")
+                                     : std::to_string(overlaps.pairs.size() - most_reported) +
+                                           " more pairs of LED spheres overlap") +
+                 "; no two LED spheres may touch");
 }
 
 }  // namespace
@@ -97,26 +124,17 @@ void check_scene(const SceneDescription& scene, Problems& problems) {
                    (side < 0 ? std::string("right eye's x must be below -") : std::string("left eye's x must exceed ")) +
                    num(reach) + " mm (each eye on its own side, the eyes apart)");
   }
-  // C4: the camera outside every LED's sphere; C5: no two LED spheres overlap.
+  // C4: the camera outside every LED's sphere.
   for (std::size_t i = 0; i < scene.leds.size(); ++i) {
     const auto& led = scene.leds[i];
-    const std::string name = "leds[" + std::to_string(i) + "]";
     const double to_camera = (led.position_mm - scene.camera.position_mm).norm();
     if (!(to_camera > led.radius_mm)) {
-      problems.add(name + ".position_mm = " + show_vec3(led.position_mm) + ": the camera (" +
+      problems.add("leds[" + std::to_string(i) + "].position_mm = " + show_vec3(led.position_mm) + ": the camera (" +
                    show_vec3(scene.camera.position_mm) + ") lies inside this LED's sphere of radius " +
                    num(led.radius_mm) + " mm");
     }
-    for (std::size_t j = 0; j < i; ++j) {
-      const auto& other = scene.leds[j];
-      const double gap = (led.position_mm - other.position_mm).norm();
-      if (!(gap > led.radius_mm + other.radius_mm)) {
-        problems.add(name + ".position_mm = " + show_vec3(led.position_mm) + ": its sphere overlaps that of leds[" +
-                     std::to_string(j) + "] (centres " + num(gap) + " mm apart, radii " + num(led.radius_mm) +
-                     " + " + num(other.radius_mm) + " mm)");
-      }
-    }
   }
+  check_leds_apart(scene.leds, problems);
 }
 
 }  // namespace eyeray::scene::sections
