@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <csignal>
 #include <unistd.h>
 #include <iostream>
 
@@ -195,7 +197,8 @@ TEST(MeshImport, BadHeadMeshesAreRefused) {
             std::string::npos);
   EXPECT_EQ(first(R"({"file": "square.obj", "unit_mm": 0})"), "head_mesh.unit_mm = 0: must be in (0.0, 1000000.0]");
   EXPECT_EQ(first(R"({"file": "square.obj", "scale": 2})"),
-            "head_mesh.scale: unknown key (allowed here: eye_centre, file, rotation_deg, unit_mm)");
+            "head_mesh.scale: unknown key (allowed here: allow_references_outside_folder, eye_centre, file, rotation_deg, "
+            "unit_mm)");
   write(dir / "both.json", R"({"eyelids": {}, "face": {}, "head_mesh": {"file": "square.obj"}})");
   try {
     scene::load_scene_file(dir / "both.json");
@@ -256,6 +259,48 @@ TEST(MeshImport, MalformedPlyFilesAreRefusedNotCrashed) {
   }
 }
 
+// The importer's answer is bounded: a mesh whose triangles exceed max_answer_bytes is refused
+// while it is read, and the importer is killed and reaped (no zombie, no descriptor left).
+TEST(MeshImport, AnAnswerOverTheLimitIsRefusedAndTheImporterReaped) {
+  TempDir dir;
+  const std::vector<float> tetra = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  write(dir / "good.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3}));
+  auto open_descriptors = [] {
+    std::size_t n = 0;
+    for ([[maybe_unused]] const auto& entry : fs::directory_iterator("/proc/self/fd")) ++n;
+    return n;
+  };
+  const std::size_t descriptors_before = open_descriptors();
+  eyeray::io::MeshReadOptions small;
+  small.max_answer_bytes = 100;  // 4 vertices and 4 triangles take 1 + 16 + 192 + 48 bytes
+  EXPECT_EQ(refusal(dir / "good.ply", small), "the mesh is too large: its triangles take more than 100 bytes");
+  small.max_answer_bytes = 1 + 16 + 4 * 48 + 4 * 12;  // exactly enough
+  EXPECT_EQ(eyeray::io::read_mesh_file(dir / "good.ply", small).triangles.size(), 4u);
+  EXPECT_EQ(::waitpid(-1, nullptr, WNOHANG), -1);  // no child left, reaped or not
+  EXPECT_EQ(errno, ECHILD);
+  EXPECT_EQ(open_descriptors(), descriptors_before);
+}
+
+// A host program that ignores SIGCHLD has its children reaped by the kernel: the importer's
+// exit status is then unknown, and only a complete answer counts (a crash is still refused).
+TEST(MeshImport, WithSigchldIgnoredOnlyACompleteAnswerCounts) {
+  TempDir dir;
+  const std::vector<float> tetra = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  write(dir / "good.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3}));
+  write(dir / "past.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 4000000}));
+  write(dir / "cut.ply", binary_ply(tetra, {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3}, 60));
+  struct sigaction ignore {}, previous{};
+  ignore.sa_handler = SIG_IGN;
+  ASSERT_EQ(::sigaction(SIGCHLD, &ignore, &previous), 0);
+  const auto good = refusal(dir / "good.ply");
+  const auto past = refusal(dir / "past.ply");
+  const auto cut = refusal(dir / "cut.ply");
+  ::sigaction(SIGCHLD, &previous, nullptr);
+  EXPECT_EQ(good, "accepted");
+  EXPECT_NE(past, "accepted");
+  EXPECT_NE(cut, "accepted");
+}
+
 // A glTF whose buffer lies outside the mesh's folder ("../") is not read (unless the caller
 // allows it); the same buffer beside the mesh is.
 TEST(MeshImport, ReferencesOutsideTheMeshFolderAreNotOpened) {
@@ -288,6 +333,38 @@ TEST(MeshImport, ReferencesOutsideTheMeshFolderAreNotOpened) {
   eyeray::io::MeshReadOptions anywhere;
   anywhere.confine_references = false;
   EXPECT_EQ(eyeray::io::read_mesh_file(dir / "meshes" / "climbs.gltf", anywhere).triangles.size(), 1u);
+
+  // Through a scene: refused by default, read with head_mesh.allow_references_outside_folder.
+  auto scene_with = [&](const std::string& extra) {
+    write(dir / "meshes" / "scene.json",
+          R"({"eyelids": {}, "head_mesh": {"file": "climbs.gltf")" + extra + "}}");
+    return dir / "meshes" / "scene.json";
+  };
+  try {
+    scene::load_scene_file(scene_with(""));
+    ADD_FAILURE() << "a buffer outside the mesh's folder was read";
+  } catch (const eyeray::core::ValidationError& e) {
+    ASSERT_EQ(e.messages().size(), 1u);
+    EXPECT_EQ(e.messages()[0].rfind("head_mesh.file = \"climbs.gltf\": cannot be read as a mesh", 0), 0u)
+        << e.messages()[0];
+  }
+  const auto allowed = scene::load_scene_file(scene_with(R"(, "allow_references_outside_folder": true)"));
+  ASSERT_TRUE(allowed.head_mesh);
+  EXPECT_EQ(allowed.head_mesh->mesh.triangles.size(), 1u);
+
+  // A mesh named through a link: its references are confined to the link's folder (where
+  // the importer resolves them), not to the target's.
+  fs::create_directories(dir / "linked");
+  write(dir / "elsewhere.gltf", gltf("beside.bin"));
+  fs::create_symlink(dir / "elsewhere.gltf", dir / "linked" / "head.gltf");
+  EXPECT_NE(refusal(dir / "linked" / "head.gltf"), "accepted");  // no beside.bin in linked/
+  write(dir / "linked" / "beside.bin", blob);
+  EXPECT_EQ(eyeray::io::read_mesh_file(dir / "linked" / "head.gltf").triangles.size(), 1u);
+  // linked/up.gltf -> up.gltf, whose "../secret.bin" is read from linked/../: outside linked/
+  // (it was read when the folder was the target's).
+  write(dir / "up.gltf", gltf("../secret.bin"));
+  fs::create_symlink(dir / "up.gltf", dir / "linked" / "up.gltf");
+  EXPECT_NE(refusal(dir / "linked" / "up.gltf"), "accepted");
 }
 
 // Only regular files within the size limit: a FIFO (which would block the importer) and a

@@ -328,6 +328,8 @@ const std::map<std::string, Value>& values() {
       {"face.head.resolution_mm", [](const D& d) { return Json(d.head_shape->resolution_mm); }},
       {"head_mesh.unit_mm", [](const D& d) { return Json(d.head_mesh->unit_mm); }},
       {"head_mesh.eye_centre", [](const D& d) { return vec(d.head_mesh->eye_centre); }},
+      {"head_mesh.allow_references_outside_folder",
+       [](const D& d) { return Json(d.head_mesh->allow_references_outside_folder); }},
       {"head_mesh.rotation_deg",
        [](const D& d) {
          // Angles of R = Rz Ry Rx, read back for a rotation near the identity.

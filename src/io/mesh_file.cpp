@@ -45,10 +45,12 @@ bool regular_file_inside(const fs::path& path, const fs::path& folder) {
   return !rel.empty() && *rel.begin() != "..";
 }
 
-/// assimp's file system, confined: only regular files inside one folder exist and open.
+/// assimp's file system, confined: only the mesh file itself and regular files inside one
+/// folder exist and open.
 class ConfinedIOSystem : public Assimp::DefaultIOSystem {
  public:
-  ConfinedIOSystem(fs::path folder, bool confine) : folder_(std::move(folder)), confine_(confine) {}
+  ConfinedIOSystem(fs::path mesh_file, fs::path folder, bool confine)
+      : mesh_file_(std::move(mesh_file)), folder_(std::move(folder)), confine_(confine) {}
   bool Exists(const char* file) const override { return allowed(file) && DefaultIOSystem::Exists(file); }
   Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
     if (!allowed(file) || std::strchr(mode, 'w') || std::strchr(mode, 'a')) return nullptr;
@@ -57,13 +59,13 @@ class ConfinedIOSystem : public Assimp::DefaultIOSystem {
 
  private:
   bool allowed(const char* file) const {
-    if (!confine_) {
-      std::error_code ec;
-      return fs::is_regular_file(file, ec);
-    }
+    std::error_code ec;
+    if (!confine_) return fs::is_regular_file(file, ec);
+    if (fs::canonical(file, ec) == mesh_file_ && !ec) return true;
     return regular_file_inside(file, folder_);
   }
-  fs::path folder_;
+  fs::path mesh_file_;  ///< canonical
+  fs::path folder_;     ///< canonical
   bool confine_;
 };
 
@@ -81,7 +83,10 @@ void put(std::vector<char>& out, const void* data, std::size_t bytes) {
 std::vector<char> import_in_child(const fs::path& path, const MeshReadOptions& options) {
   std::vector<char> out;
   Assimp::Importer importer;
-  importer.SetIOHandler(new ConfinedIOSystem(fs::canonical(path).parent_path(), options.confine_references));
+  // The folder as named (assimp resolves references against the path it is given, so a mesh
+  // named through a link refers to files beside the link, not beside its target).
+  importer.SetIOHandler(new ConfinedIOSystem(fs::canonical(path), fs::canonical(fs::absolute(path).parent_path()),
+                                             options.confine_references));
   // Points and lines are dropped; everything else becomes triangles in one frame. The data
   // structure is validated before any other step (indices within the vertex list, counts).
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
@@ -145,15 +150,64 @@ class Wire {
   std::size_t at_ = 0;
 };
 
-std::string describe_status(int status) {
+/// How the child ended, for the message: its signal or exit code, and the CPU time it used
+/// (a SIGKILL is the hard CPU limit only when the time is up; else the kernel's out-of-memory
+/// killer or another process sent it).
+std::string describe_status(int status, const rusage& usage, int max_seconds) {
+  const double cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
-    if (sig == SIGXCPU || sig == SIGKILL || sig == SIGALRM) return "the importer ran out of time (" + std::string(strsignal(sig)) + ")";
-    return "the importer crashed on it (" + std::string(strsignal(sig)) + "): the file is malformed";
+    const std::string name = strsignal(sig);
+    if (sig == SIGXCPU || (sig == SIGKILL && cpu_s >= max_seconds))
+      return "the importer ran out of time (" + name + " after " + std::to_string(max_seconds) + " s of CPU)";
+    if (sig == SIGALRM) return "the importer ran out of time (" + std::to_string(max_seconds + 2) + " s of wall time)";
+    if (sig == SIGKILL) return "the importer was killed (" + name + ": out of memory, or by another process)";
+    return "the importer crashed on it (" + name + "): the file is malformed";
   }
   if (WIFEXITED(status) && WEXITSTATUS(status) == 3) return "the importer ran out of memory on it";
   return "the importer failed on it (exit " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")";
 }
+
+/// The importer's process and the parent's end of its pipe: on any way out of the parent's
+/// code (an exception, bad_alloc included) the pipe is closed and the child killed and
+/// reaped, so neither a descriptor nor a zombie is left behind.
+class ImporterProcess {
+ public:
+  ImporterProcess(pid_t pid, int read_fd) : pid_(pid), read_fd_(read_fd) {}
+  ImporterProcess(const ImporterProcess&) = delete;
+  ImporterProcess& operator=(const ImporterProcess&) = delete;
+  ~ImporterProcess() {
+    close_pipe();
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      wait(nullptr, nullptr);
+    }
+  }
+  int read_fd() const { return read_fd_; }
+  void close_pipe() {
+    if (read_fd_ >= 0) ::close(read_fd_);
+    read_fd_ = -1;
+  }
+  /// Reaps the child. False when its status cannot be known (ECHILD: the process ignores
+  /// SIGCHLD, so the kernel reaped it): the answer's own completeness must then decide.
+  bool wait(int* status, rusage* usage) {
+    int s = 0;
+    rusage u{};
+    pid_t r;
+    while ((r = ::wait4(pid_, &s, 0, &u)) < 0 && errno == EINTR) {
+    }
+    pid_ = -1;
+    if (r < 0) return false;
+    if (status) *status = s;
+    if (usage) *usage = u;
+    return true;
+  }
+
+ private:
+  pid_t pid_;
+  int read_fd_;
+};
 
 }  // namespace
 
@@ -220,19 +274,23 @@ model::TriangleMesh read_mesh_file(const std::filesystem::path& path, const Mesh
     ::_exit(code);
   }
   ::close(pipe_fds[1]);
+  ImporterProcess importer(child, pipe_fds[0]);
   std::vector<char> bytes;
   char buffer[1 << 16];
   for (;;) {
-    const ssize_t n = ::read(pipe_fds[0], buffer, sizeof buffer);
+    const ssize_t n = ::read(importer.read_fd(), buffer, sizeof buffer);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;
+    if (bytes.size() + static_cast<std::size_t>(n) > options.max_answer_bytes)
+      throw std::runtime_error("the mesh is too large: its triangles take more than " +
+                               std::to_string(options.max_answer_bytes) + " bytes");
     bytes.insert(bytes.end(), buffer, buffer + n);
   }
-  ::close(pipe_fds[0]);
+  importer.close_pipe();
   int status = 0;
-  while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (!(WIFEXITED(status) && WEXITSTATUS(status) == 0)) throw std::runtime_error(describe_status(status));
+  rusage usage{};
+  if (importer.wait(&status, &usage) && !(WIFEXITED(status) && WEXITSTATUS(status) == 0))
+    throw std::runtime_error(describe_status(status, usage, options.max_seconds));
 
   Wire wire(bytes);
   std::uint8_t ok = 255;

@@ -16,6 +16,9 @@ struct MeshReadOptions {
   std::uint64_t max_file_bytes = std::uint64_t{1} << 30;    ///< 1 GiB on disk
   std::uint64_t max_memory_bytes = std::uint64_t{8} << 30;  ///< the importer's address space, beyond what it inherits
   int max_seconds = 60;                                     ///< the importer's CPU (and wall) time
+  /// The triangles as the importer sends them (48 bytes a vertex, 12 a triangle): 2 GiB is
+  /// about 30 million vertices with 60 million triangles.
+  std::uint64_t max_answer_bytes = std::uint64_t{2} << 30;
   /// References of the file to other files (glTF buffers and images, OBJ material libraries)
   /// are opened only inside the mesh's own folder, and only regular files.
   bool confine_references = true;

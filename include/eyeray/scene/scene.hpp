@@ -31,6 +31,8 @@ struct HeadMeshDescription {
   double unit_mm = 1.0;                          ///< millimetres per mesh unit
   core::Vec3 eye_centre = core::Vec3::Zero();    ///< the eye's rotation centre, mesh frame and units
   core::Mat3 rotation_world_from_mesh = core::Mat3::Identity();
+  /// Files the mesh refers to (glTF buffers, OBJ material libraries) may lie outside its folder.
+  bool allow_references_outside_folder = false;
   model::TriangleMesh mesh;                      ///< as read, mesh frame and units
 };
 

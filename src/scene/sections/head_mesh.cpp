@@ -12,6 +12,8 @@ std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::fi
   h.eye_centre = r.vec3("eye_centre", h.eye_centre);
   const auto angles = r.optional_numbers("rotation_deg", 3, {-360.0, 360.0});
   if (angles) h.rotation_world_from_mesh = rotation_zyx_deg({(*angles)[0], (*angles)[1], (*angles)[2]});
+  h.allow_references_outside_folder =
+      r.boolean("allow_references_outside_folder", h.allow_references_outside_folder);
   bool ok = true;
   if (!file) {
     r.problems().add(r.path_of("file") + ": required (an OBJ, PLY, glTF or other mesh file, relative to the scene file)");
@@ -19,7 +21,9 @@ std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::fi
   } else {
     h.file = std::filesystem::path(*file).is_absolute() ? std::filesystem::path(*file) : base_directory / *file;
     try {
-      h.mesh = io::read_mesh_file(h.file);
+      io::MeshReadOptions options;
+      options.confine_references = !h.allow_references_outside_folder;
+      h.mesh = io::read_mesh_file(h.file, options);
     } catch (const std::exception& e) {
       r.problems().add(r.path_of("file") + " = " + show(Json(*file)) + ": cannot be read as a mesh: " + printable(e.what()));
       ok = false;
