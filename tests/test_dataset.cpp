@@ -460,6 +460,42 @@ TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
   EXPECT_EQ(contents(dir / "out"), reference);
 }
 
+// Merge takes the output's sample locks as a run does: a sample another run holds in the
+// output is waited for, not written beside that run (whose leftover cleaning would remove the
+// merge's files in flight, or the merge the run's).
+TEST(DatasetRun, MergeWaitsForASampleARunHoldsInTheOutput) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 3);
+  run_whole(spec, dir / "whole");
+  const auto reference = contents(dir / "whole");
+  pipeline::DatasetOptions claim;
+  claim.output_directory = dir / "out";
+  claim.shard = {2, 3};  // the output claimed, sample 2 rendered there
+  pipeline::run_dataset(spec, claim);
+  const int fd = ::open((dir / "out" / "dataset.json").c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  struct flock lock {};
+  lock.l_type = F_WRLCK;
+  lock.l_whence = SEEK_SET;
+  lock.l_start = static_cast<off_t>(pipeline::sample_lock_offset + 1);
+  lock.l_len = 1;
+  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  std::uint64_t missing = 99;
+  std::thread merge([&] { missing = pipeline::merge_datasets({dir / "whole"}, dir / "out"); });
+  // Sample 0 merged, then the merge waits at sample 1 for as long as the lock is held.
+  for (int k = 0; k < 200 && !fs::exists(dir / "out" / "records" / "000000.json"); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(fs::exists(dir / "out" / "records" / "000000.json"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "records" / "000001.json"));
+  lock.l_type = F_UNLCK;
+  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  merge.join();
+  ::close(fd);
+  EXPECT_EQ(missing, 0u);
+  EXPECT_EQ(contents(dir / "out"), reference);
+}
+
 // A link planted as one of the dataset's subdirectories (images -> someone's folder) is
 // refused when the directory is claimed or resumed; nothing is written through it.
 TEST(DatasetRun, ALinkedSubdirectoryIsRefused) {

@@ -847,17 +847,22 @@ class SampleLocks {
   /// Takes sample `index`'s lock without waiting; false when another run holds it.
   bool try_lock(std::uint64_t index) { return set(index, F_WRLCK); }
   void unlock(std::uint64_t index) { set(index, F_UNLCK); }
+  /// Takes sample `index`'s lock, waiting while another run holds it.
+  void lock_waiting(std::uint64_t index) { set(index, F_WRLCK, true); }
 
  private:
-  bool set(std::uint64_t index, short type) {
+  bool set(std::uint64_t index, short type, bool wait = false) {
     struct flock lock {};
     lock.l_type = type;
     lock.l_whence = SEEK_SET;
     lock.l_start = static_cast<off_t>(sample_lock_offset + index);
     lock.l_len = 1;
     lock.l_pid = 0;  // required by F_OFD_SETLK
-    if (::fcntl(fd_, F_OFD_SETLK, &lock) == 0) return true;
-    if (errno == EAGAIN || errno == EACCES) return false;
+    int r;
+    while ((r = ::fcntl(fd_, wait ? F_OFD_SETLKW : F_OFD_SETLK, &lock)) != 0 && errno == EINTR) {
+    }
+    if (r == 0) return true;
+    if (!wait && (errno == EAGAIN || errno == EACCES)) return false;
     throw std::runtime_error(std::string("dataset.json: cannot lock a sample (") + std::strerror(errno) + ")");
   }
   int fd_;
@@ -927,7 +932,9 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
   claim_directory(output, identity);
   const std::uint64_t count = identity.at("count").get<std::uint64_t>();
   const auto kinds = identity.at("files").get<std::vector<std::string>>();
+  std::optional<SampleLocks> locks;  // the output's, opened when a sample is to be written
   for (std::uint64_t i = 0; i < count; ++i) {
+    if (sample_complete(output, i, count, kinds)) continue;
     std::vector<fs::path> holders;
     for (const auto& in : inputs)
       if (sample_complete(in, i, count, kinds)) holders.push_back(in);
@@ -940,18 +947,36 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
     if (!record_bytes) continue;
     const Json record = Json::parse(*record_bytes);
     const std::string sample = index_name(i, count);
-    std::vector<std::pair<std::string, std::uint64_t>> names;  // relative name, bytes
+    struct Copy {
+      std::string name;      // relative to the dataset directory
+      std::uint64_t bytes;
+      std::string hash;      // the record's fnv1a64; empty for the record itself
+    };
+    std::vector<Copy> copies;
     for (const auto& [kind, file] : record.at("files").items()) {
       if (file.get<std::string>() != sample_file_name(kind, sample))
         throw core::ValidationError({"dataset merge: " + holders.front().string() + ": the record of sample " + sample +
                                      " names " + scene::show(file) + ", not a file of its own"});
-      names.emplace_back(file.get<std::string>(), record.at("checks").at(kind).at("bytes").get<std::uint64_t>());
+      const auto& check = record.at("checks").at(kind);
+      copies.push_back({file.get<std::string>(), check.at("bytes").get<std::uint64_t>(),
+                        check.at("fnv1a64").get<std::string>()});
     }
     // The record itself last: the mark of a complete sample.
-    names.emplace_back((fs::path("records") / (sample + ".json")).string(), record_bytes->size());
-    for (const auto& [name, size] : names) {
+    copies.push_back({(fs::path("records") / (sample + ".json")).string(), record_bytes->size(), ""});
+    // Under the output sample's lock, as a run renders it: a run on the output at the same
+    // time waits for the merge's sample, or the merge for the run's, and neither removes the
+    // other's files in flight.
+    if (!locks) locks.emplace(output / "dataset.json");
+    locks->lock_waiting(i);
+    if (sample_complete(output, i, count, kinds)) {
+      locks->unlock(i);
+      continue;
+    }
+    for (const auto& [name, size, hash] : copies) {
+      // The bytes copied are the bytes checked: read once, held against the record's hash.
       const auto bytes = read_sample_file(holders.front() / name, size);
-      if (!bytes) throw core::ValidationError({"dataset merge: " + (holders.front() / name).string() + " changed while merged"});
+      if (!bytes || (!hash.empty() && content_hash(*bytes) != hash))
+        throw core::ValidationError({"dataset merge: " + (holders.front() / name).string() + " changed while merged"});
       for (std::size_t h = 1; h < holders.size(); ++h)
         if (read_sample_file(holders[h] / name, size) != bytes)
           throw core::ValidationError({"dataset merge: " + name + " differs between " + holders.front().string() +
@@ -959,6 +984,7 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
       if (fs::weakly_canonical(holders.front() / name) == fs::weakly_canonical(output / name)) continue;
       io::write_text_atomically(output / name, *bytes);
     }
+    locks->unlock(i);
   }
   write_manifest_if_complete(output, count);
   return missing_samples(output, count, kinds);
