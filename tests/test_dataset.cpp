@@ -421,6 +421,32 @@ TEST(DatasetRun, AClaimLeftByAKillIsCleanedOnResume) {
 // Runs on one directory coordinate through each sample's lock: a sample locked by another
 // run (here the test holds its lock, as a live run would) is left to it, its files in flight
 // untouched, and done by the next run once free; the result is the single run's bytes.
+/// Holds one sample's lock on a dataset directory, as another run rendering it would.
+class SampleLockHolder {
+ public:
+  SampleLockHolder(const fs::path& dataset_dir, std::uint64_t index)
+      : fd_(::open((dataset_dir / "dataset.json").c_str(), O_RDWR)) {
+    lock_.l_type = F_WRLCK;
+    lock_.l_whence = SEEK_SET;
+    lock_.l_start = static_cast<off_t>(pipeline::sample_lock_offset + index);
+    lock_.l_len = 1;
+    EXPECT_GE(fd_, 0);
+    EXPECT_EQ(::fcntl(fd_, F_OFD_SETLK, &lock_), 0);
+  }
+  ~SampleLockHolder() { release(); }
+  void release() {
+    if (fd_ < 0) return;
+    lock_.l_type = F_UNLCK;
+    EXPECT_EQ(::fcntl(fd_, F_OFD_SETLK, &lock_), 0);
+    ::close(fd_);
+    fd_ = -1;
+  }
+
+ private:
+  int fd_;
+  struct flock lock_ {};
+};
+
 TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
   TempDir dir;
   const auto spec = spec_of(dir, kParameters, 3);
@@ -434,14 +460,7 @@ TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
     none.shard = {2, 3};  // renders sample 2 only
     pipeline::run_dataset(spec, none);
   }
-  const int fd = ::open((dir / "out" / "dataset.json").c_str(), O_RDWR);
-  ASSERT_GE(fd, 0);
-  struct flock lock {};
-  lock.l_type = F_WRLCK;
-  lock.l_whence = SEEK_SET;
-  lock.l_start = static_cast<off_t>(pipeline::sample_lock_offset + 1);
-  lock.l_len = 1;
-  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  SampleLockHolder holder(dir / "out", 1);  // sample 1 held as by another run
   fs::create_directories(dir / "out" / "images");
   write_text(dir / "out" / "images" / ".000001.png.tmp.77.1.0.png", "being written");
   const auto first = pipeline::run_dataset(spec, options);
@@ -449,9 +468,7 @@ TEST(DatasetRun, ASampleAnotherRunIsRenderingIsLeftToIt) {
   EXPECT_EQ(first.rendered, 1u);  // sample 0 (sample 2 was done)
   EXPECT_FALSE(first.manifest_written);
   EXPECT_EQ(read_text(dir / "out" / "images" / ".000001.png.tmp.77.1.0.png"), "being written");
-  lock.l_type = F_UNLCK;
-  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
-  ::close(fd);
+  holder.release();
   // Free again (its "run" died): the next run does it, leftovers and all.
   const auto second = pipeline::run_dataset(spec, options);
   EXPECT_EQ(second.busy, 0u);
@@ -472,14 +489,7 @@ TEST(DatasetRun, MergeWaitsForASampleARunHoldsInTheOutput) {
   claim.output_directory = dir / "out";
   claim.shard = {2, 3};  // the output claimed, sample 2 rendered there
   pipeline::run_dataset(spec, claim);
-  const int fd = ::open((dir / "out" / "dataset.json").c_str(), O_RDWR);
-  ASSERT_GE(fd, 0);
-  struct flock lock {};
-  lock.l_type = F_WRLCK;
-  lock.l_whence = SEEK_SET;
-  lock.l_start = static_cast<off_t>(pipeline::sample_lock_offset + 1);
-  lock.l_len = 1;
-  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  SampleLockHolder holder(dir / "out", 1);  // sample 1 held as by another run
   std::uint64_t missing = 99;
   std::thread merge([&] { missing = pipeline::merge_datasets({dir / "whole"}, dir / "out"); });
   // Sample 0 merged, then the merge waits at sample 1 for as long as the lock is held.
@@ -488,10 +498,8 @@ TEST(DatasetRun, MergeWaitsForASampleARunHoldsInTheOutput) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_TRUE(fs::exists(dir / "out" / "records" / "000000.json"));
   EXPECT_FALSE(fs::exists(dir / "out" / "records" / "000001.json"));
-  lock.l_type = F_UNLCK;
-  ASSERT_EQ(::fcntl(fd, F_OFD_SETLK, &lock), 0);
+  holder.release();
   merge.join();
-  ::close(fd);
   EXPECT_EQ(missing, 0u);
   EXPECT_EQ(contents(dir / "out"), reference);
 }
