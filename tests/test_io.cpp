@@ -13,6 +13,7 @@
 #include <iterator>
 #include <string>
 
+#include "eyeray/io/atomic_file.hpp"
 #include "eyeray/io/png.hpp"
 
 namespace {
@@ -233,6 +234,44 @@ TEST(Png, OnlyRegularFilesAreRead) {
   EXPECT_TRUE(refused(fifo, "not a regular file"));
   EXPECT_TRUE(refused(dir.path, "not a regular file"));
   EXPECT_TRUE(refused(dir.path / "missing.png", "cannot open"));
+}
+
+// A file in a directory of eyeray's own (a dataset's images/) is never written through a link
+// planted in that directory's place; a directory the user names may be a link, as before.
+TEST(AtomicWrite, OwnDirectoriesAreNeverReachedThroughALink) {
+  PngDir dir;
+  fs::create_directories(dir.path / "victim");
+  fs::create_directories(dir.path / "out" / "images");
+  fs::create_directory_symlink(dir.path / "victim", dir.path / "out" / "linked");
+  const std::vector<std::uint16_t> pixels(4, 7);
+  // Into a real subdirectory, and one made on the way: written.
+  eyeray::io::write_png_gray(eyeray::io::WriteTarget::in_own_directory(dir.path / "out" / "images" / "a.png"), 2, 2, 8,
+                             pixels);
+  eyeray::io::write_text_atomically(eyeray::io::WriteTarget::in_own_directory(dir.path / "out" / "records" / "a.json"),
+                                    "{}");
+  EXPECT_TRUE(fs::is_regular_file(dir.path / "out" / "images" / "a.png"));
+  EXPECT_TRUE(fs::is_regular_file(dir.path / "out" / "records" / "a.json"));
+  // Through the planted link: refused, nothing in the victim's folder.
+  try {
+    eyeray::io::write_png_gray(eyeray::io::WriteTarget::in_own_directory(dir.path / "out" / "linked" / "a.png"), 2, 2,
+                               8, pixels);
+    ADD_FAILURE() << "written through a link";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("linked: not a directory of its own"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path / "victim"));
+  // A file planted as the directory: refused too.
+  std::ofstream(dir.path / "out" / "plain") << "x";
+  EXPECT_THROW(eyeray::io::write_text_atomically(eyeray::io::WriteTarget::in_own_directory(dir.path / "out" / "plain" / "a"),
+                                                 "{}"),
+               std::runtime_error);
+  // A user's output directory that is a link is followed, as the user meant.
+  fs::create_directory_symlink(dir.path / "victim", dir.path / "my-out");
+  eyeray::io::write_text_atomically(dir.path / "my-out" / "truth.json", "{}");
+  EXPECT_TRUE(fs::is_regular_file(dir.path / "victim" / "truth.json"));
+  // No temporaries anywhere.
+  for (const auto& e : fs::recursive_directory_iterator(dir.path))
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
 }
 
 TEST(Exr, FloatPlanesRoundTripExactlyAndAtomically) {

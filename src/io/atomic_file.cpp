@@ -6,6 +6,7 @@
 #include "eyeray/io/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -34,13 +35,16 @@ std::string temporary_suffix() {
          std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id()) % 1000000) + "." +
          std::to_string(counter++) + "." + hex;
 }
-}  // namespace
 
-bool create_file_exclusively(const std::filesystem::path& path, std::string_view bytes) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+
+/// Creates `name` in the directory `dir_fd` with `bytes`, exclusively and never through a
+/// link: false when the name is taken; throws (leaving no file) on any other failure.
+/// `shown` names the file in messages.
+bool create_exclusively_at(int dir_fd, const std::string& name, std::string_view bytes, const std::string& shown) {
+  const int fd = ::openat(dir_fd, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd < 0) {
     if (errno == EEXIST) return false;
-    throw std::runtime_error(path.string() + ": cannot create the file (" + std::strerror(errno) + ")");
+    throw std::runtime_error(shown + ": cannot create the file (" + std::strerror(errno) + ")");
   }
   bool written = true;
   for (std::size_t done = 0; done < bytes.size() && written;) {
@@ -51,41 +55,71 @@ bool create_file_exclusively(const std::filesystem::path& path, std::string_view
   }
   written = ::close(fd) == 0 && written;
   if (!written) {
-    ::unlink(path.c_str());
-    throw std::runtime_error(path.string() + ": write failed");
+    ::unlinkat(dir_fd, name.c_str(), 0);
+    throw std::runtime_error(shown + ": write failed");
   }
   return true;
 }
 
-void write_file_atomically(const std::filesystem::path& path,
-                           const std::function<void(std::ostream&)>& write) {
+/// A directory held open (O_DIRECTORY, and O_NOFOLLOW when it may not be a link).
+class OpenDirectory {
+ public:
+  OpenDirectory(const std::filesystem::path& dir, bool may_be_link)
+      : fd_(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC | (may_be_link ? 0 : O_NOFOLLOW))) {
+    if (fd_ < 0) {
+      const bool link = errno == ELOOP || (errno == ENOTDIR && !may_be_link);
+      throw std::runtime_error(dir.string() + (link ? ": not a directory of its own (a symbolic link or a file)"
+                                                    : ": cannot open the directory (" + std::string(std::strerror(errno)) + ")"));
+    }
+  }
+  ~OpenDirectory() { ::close(fd_); }
+  OpenDirectory(const OpenDirectory&) = delete;
+  OpenDirectory& operator=(const OpenDirectory&) = delete;
+  int fd() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
+}  // namespace
+
+bool create_file_exclusively(const std::filesystem::path& path, std::string_view bytes) {
+  return create_exclusively_at(AT_FDCWD, path.string(), bytes, path.string());
+}
+
+void write_file_atomically(const WriteTarget& target, const std::function<void(std::ostream&)>& write) {
   namespace fs = std::filesystem;
+  const fs::path& path = target.path();
   std::ostringstream content;
   write(content);
   if (!content) throw std::runtime_error(path.string() + ": the content could not be made");
   const std::string bytes = std::move(content).str();
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  fs::create_directories(parent);
+  if (target.directory_may_be_link()) {
+    fs::create_directories(parent);
+  } else if (::mkdir(parent.c_str(), 0755) != 0 && errno != EEXIST) {
+    throw std::runtime_error(parent.string() + ": cannot create the directory (" + std::strerror(errno) + ")");
+  }
+  const OpenDirectory dir(parent, target.directory_may_be_link());
+  const std::string final_name = path.filename().string();
   // A fresh name until one can be created exclusively (a planted file or link takes none).
-  fs::path temporary;
+  std::string temporary;
   bool created = false;
   for (int attempt = 0; attempt < 16 && !created; ++attempt) {
-    std::string name = ".";
-    name.append(path.filename().string()).append(".tmp.").append(temporary_suffix()).append(path.extension().string());
-    temporary = parent / name;
-    created = create_file_exclusively(temporary, bytes);
+    temporary = ".";
+    temporary.append(final_name).append(".tmp.").append(temporary_suffix()).append(path.extension().string());
+    created = create_exclusively_at(dir.fd(), temporary, bytes, (parent / temporary).string());
   }
-  if (!created) throw std::runtime_error(temporary.string() + ": cannot create the file (taken)");
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    ::unlink(temporary.c_str());
-    throw std::runtime_error(path.string() + ": write failed (" + ec.message() + ")");
+  if (!created) throw std::runtime_error((parent / temporary).string() + ": cannot create the file (taken)");
+  if (::renameat(dir.fd(), temporary.c_str(), dir.fd(), final_name.c_str()) != 0) {
+    const int error = errno;
+    ::unlinkat(dir.fd(), temporary.c_str(), 0);
+    throw std::runtime_error(path.string() + ": write failed (" + std::strerror(error) + ")");
   }
 }
 
-void write_text_atomically(const std::filesystem::path& path, std::string_view text) {
-  write_file_atomically(path, [&](std::ostream& out) { out << text; });
+void write_text_atomically(const WriteTarget& target, std::string_view text) {
+  write_file_atomically(target, [&](std::ostream& out) { out << text; });
 }
 
 }  // namespace eyeray::io

@@ -21,7 +21,7 @@
 
 namespace eyeray::io {
 
-void write_exr(const std::filesystem::path& path, int width, int height,
+void write_exr(const WriteTarget& path, int width, int height,
                const std::vector<ExrPlane>& planes) {
   if (width <= 0 || height <= 0 || planes.empty())
     throw std::invalid_argument("write_exr: empty image");

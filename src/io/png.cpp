@@ -26,8 +26,9 @@ void append_bytes(png_structp png, png_bytep data, png_size_t length) {
 void flush_nothing(png_structp) {}
 
 /// Encodes rows (PNG byte order, bytes_per_pixel each) and writes the file atomically.
-void encode_and_write(const std::filesystem::path& path, int width, int height, int bits,
+void encode_and_write(const WriteTarget& target, int width, int height, int bits,
                       int color_type, const std::vector<std::uint8_t>& rows, int bytes_per_pixel) {
+  const std::filesystem::path& path = target.path();
   std::vector<std::uint8_t> encoded;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
@@ -48,14 +49,14 @@ void encode_and_write(const std::filesystem::path& path, int width, int height, 
     png_write_row(png, rows.data() + static_cast<std::size_t>(y) * width * bytes_per_pixel);
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  write_file_atomically(path, [&](std::ostream& out) {
+  write_file_atomically(target, [&](std::ostream& out) {
     out.write(reinterpret_cast<const char*>(encoded.data()), static_cast<std::streamsize>(encoded.size()));
   });
 }
 
 }  // namespace
 
-void write_png_gray(const std::filesystem::path& path, int width, int height, int bits,
+void write_png_gray(const WriteTarget& path, int width, int height, int bits,
                     std::span<const std::uint16_t> pixels) {
   if (bits != 8 && bits != 16) throw std::invalid_argument("write_png_gray: bits must be 8 or 16");
   if (width <= 0 || height <= 0 ||
@@ -80,7 +81,7 @@ void write_png_gray(const std::filesystem::path& path, int width, int height, in
   encode_and_write(path, width, height, bits, PNG_COLOR_TYPE_GRAY, rows, bytes_per_sample);
 }
 
-void write_png_rgb(const std::filesystem::path& path, int width, int height,
+void write_png_rgb(const WriteTarget& path, int width, int height,
                    std::span<const std::uint8_t> rgb) {
   if (width <= 0 || height <= 0 ||
       rgb.size() != 3 * static_cast<std::size_t>(width) * static_cast<std::size_t>(height))

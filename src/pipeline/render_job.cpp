@@ -87,7 +87,7 @@ std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int
 
 SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
                                      const std::vector<float>& radiance, std::uint64_t image_index,
-                                     const std::filesystem::path& png) {
+                                     const io::WriteTarget& png) {
   const sensor::Sensor s(params, camera);
   SensorFrameReport r;
   r.exposure_ms = s.auto_exposure_ms(radiance);

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "eyeray/io/atomic_file.hpp"
+
 namespace eyeray::io {
 
 struct ExrPlane {
@@ -15,7 +17,7 @@ struct ExrPlane {
   std::span<const float> values;  ///< width x height, rows top to bottom
 };
 
-void write_exr(const std::filesystem::path& path, int width, int height,
+void write_exr(const WriteTarget& path, int width, int height,
                const std::vector<ExrPlane>& planes);
 
 /// What an EXR read from a user may be: checked from the file's size and the header before

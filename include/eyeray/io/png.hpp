@@ -6,15 +6,17 @@
 #include <span>
 #include <vector>
 
+#include "eyeray/io/atomic_file.hpp"
+
 namespace eyeray::io {
 
 /// Writes a width x height grayscale image, rows top to bottom. `bits` is 8 or 16; values
 /// are taken from `pixels` (one per pixel, already quantised to [0, 2^bits - 1]).
-void write_png_gray(const std::filesystem::path& path, int width, int height, int bits,
+void write_png_gray(const WriteTarget& path, int width, int height, int bits,
                     std::span<const std::uint16_t> pixels);
 
 /// Writes an 8-bit RGB image (3 bytes per pixel, rows top to bottom), e.g. an overlay.
-void write_png_rgb(const std::filesystem::path& path, int width, int height,
+void write_png_rgb(const WriteTarget& path, int width, int height,
                    std::span<const std::uint8_t> rgb);
 
 /// What a PNG read from a user may be: checked from the file's size and the header, before

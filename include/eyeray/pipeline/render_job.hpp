@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eyeray/io/atomic_file.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -43,7 +44,7 @@ struct SensorFrameReport {
 };
 SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
                                      const std::vector<float>& radiance, std::uint64_t image_index,
-                                     const std::filesystem::path& png);
+                                     const io::WriteTarget& png);
 /// The sensor's parameters and a frame's report as JSON (render.json's "sensor").
 nlohmann::json sensor_json(const sensor::SensorParameters& params, const SensorFrameReport& frame);
 
