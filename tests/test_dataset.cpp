@@ -504,6 +504,22 @@ TEST(DatasetRun, MergeWaitsForASampleARunHoldsInTheOutput) {
   EXPECT_EQ(contents(dir / "out"), reference);
 }
 
+// Another shard's record planted as a link to /dev/zero: the manifest check reads records
+// bounded and never through a link, so the run ends (it read for ever) without a manifest.
+TEST(DatasetRun, ARecordThatIsALinkToADeviceIsNotRead) {
+  TempDir dir;
+  const auto spec = spec_of(dir, kParameters, 2);
+  pipeline::DatasetOptions options;
+  options.output_directory = dir / "out";
+  options.shard = {0, 2};
+  pipeline::run_dataset(spec, options);
+  fs::create_symlink("/dev/zero", dir / "out" / "records" / "000001.json");
+  const auto report = pipeline::run_dataset(spec, options);
+  EXPECT_EQ(report.already_complete, 1u);
+  EXPECT_FALSE(report.manifest_written);
+  EXPECT_FALSE(fs::exists(dir / "out" / "manifest.jsonl"));
+}
+
 // A link planted as one of the dataset's subdirectories (images -> someone's folder) is
 // refused when the directory is claimed or resumed; nothing is written through it.
 TEST(DatasetRun, ALinkedSubdirectoryIsRefused) {

@@ -1,5 +1,6 @@
 // Scene parsing and validation: defaults, presets, every refusal with its exact message (path, value, rule), derived intrinsics and LED aims, build_scene's focus, and load_scene_file's file errors.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
@@ -951,6 +952,42 @@ TEST(SceneFile, MissingFileNamesTheFile) {
   } catch (const ValidationError& e) {
     ASSERT_EQ(e.messages().size(), 1u) << joined(e.messages());
     EXPECT_EQ(e.messages()[0], file.string() + ": cannot open the file");
+  }
+}
+
+// Issue 14: a scene file is read only if it is a regular file (a FIFO would block the reader
+// for ever); a parse error says where, without quoting the file (any file may be named as a
+// scene); a repeated key is quoted with its control characters escaped.
+TEST(SceneFile, OnlyRegularFilesAreReadAndTheirContentIsNotEchoed) {
+  TempDir dir;
+  const fs::path fifo = dir.path() / "fifo.json";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    load_scene_file(fifo);
+    FAIL() << "a FIFO was read";
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.messages(), std::vector<std::string>{fifo.string() + ": not a regular file"});
+  }
+  const fs::path secret = dir.path() / "secret.txt";
+  write(secret, "hunter2-password\n");
+  try {
+    load_scene_file(secret);
+    FAIL() << "a text file was read as a scene";
+  } catch (const ValidationError& e) {
+    ASSERT_EQ(e.messages().size(), 1u);
+    EXPECT_EQ(e.messages()[0].find("hunter2"), std::string::npos) << e.messages()[0];
+    EXPECT_EQ(e.messages()[0].rfind(secret.string() + ": not valid JSON: [json.exception.parse_error.101] parse error at "
+                                    "line 1, column ", 0),
+              0u)
+        << e.messages()[0];
+  }
+  const fs::path dup = dir.path() / "dup.json";
+  write(dup, "{\"a\\u001b[31mb\": 1, \"a\\u001b[31mb\": 2}");
+  try {
+    load_scene_file(dup);
+    FAIL() << "a repeated key was accepted";
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.messages(), std::vector<std::string>{dup.string() + ": the key \"a\\u001b[31mb\" appears twice in one object"});
   }
 }
 

@@ -11,11 +11,13 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <limits>
 #include <optional>
 #include <random>
 #include <set>
 #include <sstream>
 #include <tuple>
+#include <dirent.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -573,11 +575,18 @@ Json identity_of(const DatasetSpec& spec, const Json& base) {
           {"files", spec.files}};
 }
 
-std::string read_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+/// A file of the dataset directory, read whole: a regular file, not a link (one planted in a
+/// shared directory could name /dev/zero), of at most `max_bytes`.
+/// A record is small (its parameters and a truth summary): bounded, so that a huge or endless
+/// file is not read.
+constexpr std::uint64_t max_record_bytes = std::uint64_t{1} << 20;
+
+std::string read_bytes(const fs::path& p, std::uint64_t max_bytes) {
+  std::error_code ec;
+  if (!fs::is_regular_file(fs::symlink_status(p, ec)) || ec)
+    throw std::runtime_error(p.string() + ": not a regular file of the dataset's own (a link, or missing)");
+  const auto content = io::read_regular_file(p, max_bytes);
+  return std::string(content.begin(), content.end());
 }
 
 /// A file of a dataset directory as this program writes it: a regular file, not a symbolic
@@ -678,16 +687,30 @@ void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds
   std::vector<std::string> subdirectories{"records"};
   for (const auto& k : kinds) subdirectories.push_back(directory_of(k));
   for (const auto& sub : subdirectories) {
+    // Opened without following a link (one planted in the directory's place since the claim
+    // would send the removals elsewhere), listed and cleaned through that descriptor.
     const fs::path d = dir / sub;
-    if (!fs::is_directory(d)) continue;
-    for (const auto& entry : fs::directory_iterator(d)) {
-      const std::string file = entry.path().filename().string();
-      // io::write_*_atomically's temporaries: ".<name>.<extension>.tmp.<pid>...".
-      if (file.rfind("." + name + ".", 0) == 0 && file.find(".tmp.") != std::string::npos) fs::remove(entry.path());
+    const int fd = ::open(d.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) {
+      if (errno == ENOENT) continue;
+      throw core::ValidationError({d.string() + ": not a directory of its own (a symbolic link or a file); "
+                                               "a dataset's subdirectories must be its own"});
     }
+    DIR* listing = ::fdopendir(fd);
+    if (listing == nullptr) {
+      ::close(fd);
+      throw std::runtime_error(d.string() + ": cannot list (" + std::strerror(errno) + ")");
+    }
+    std::vector<std::string> doomed;
+    while (const dirent* entry = ::readdir(listing)) {
+      const std::string file = entry->d_name;
+      // io::write_*_atomically's temporaries: ".<name>.<extension>.tmp.<pid>...".
+      if (file.rfind("." + name + ".", 0) == 0 && file.find(".tmp.") != std::string::npos) doomed.push_back(file);
+    }
+    for (const auto& file : doomed) ::unlinkat(::dirfd(listing), file.c_str(), 0);
+    ::closedir(listing);
   }
 }
-
 
 Json ellipse_summary(const std::optional<truth::EllipseFit>& fit) {
   if (!fit) return nullptr;
@@ -720,6 +743,8 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
   if (truth_scene.second_eye) second = scene::scene_ground_truth(truth_scene, 1);
   const int width = truth_scene.camera.intrinsics().width_px, height = truth_scene.camera.intrinsics().height_px;
   auto path_of = [&](const std::string& kind) { return dir / directory_of(kind) / (name + extension_of(kind)); };
+  // Written into the dataset's own subdirectories, never through a link planted in their place.
+  auto target_of = [&](const std::string& kind) { return io::WriteTarget::in_own_directory(path_of(kind)); };
   auto wants = [&](const std::string& kind) {
     return std::find(spec.files.begin(), spec.files.end(), kind) != spec.files.end();
   };
@@ -728,16 +753,16 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
   if (wants("truth")) {
     Json document = exchange::truth_to_json(truth_scene, d.eye_preset, truth, second ? &*second : nullptr);
     if (renderer->motion()) document["motion"] = motion_truth_document(*renderer->motion(), truth_scene);
-    io::write_text_atomically(path_of("truth"), document.dump(2) + "\n");
+    io::write_text_atomically(target_of("truth"), document.dump(2) + "\n");
   }
   const std::vector<float> radiance = renderer->render();
-  if (wants("radiance")) io::write_exr(path_of("radiance"), width, height, {{"Y", radiance}});
-  if (wants("image")) io::write_png_gray(path_of("image"), width, height, 8, quantise(radiance, truth_scene.white_radiance, 8));
+  if (wants("radiance")) io::write_exr(target_of("radiance"), width, height, {{"Y", radiance}});
+  if (wants("image")) io::write_png_gray(target_of("image"), width, height, 8, quantise(radiance, truth_scene.white_radiance, 8));
   if (wants("image16"))
-    io::write_png_gray(path_of("image16"), width, height, 16, quantise(radiance, truth_scene.white_radiance, 16));
+    io::write_png_gray(target_of("image16"), width, height, 16, quantise(radiance, truth_scene.white_radiance, 16));
   if (wants("sensor")) {
     if (!d.sensor) throw core::ValidationError({"sample " + std::to_string(index) + ": files has \"sensor\", the scene no sensor"});
-    write_sensor_frame(*d.sensor, truth_scene.camera, radiance, index, path_of("sensor"));
+    write_sensor_frame(*d.sensor, truth_scene.camera, radiance, index, target_of("sensor"));
   }
   if (wants("labels")) {
     std::optional<render::RayTracer> still;
@@ -746,7 +771,7 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
         render::render_coverage(truth_scene.camera, still ? *still : renderer->tracer(),
                                 truth_scene.eye.geometry().cornea_refractive_index, {},
                                 truth_scene.render.coverage_samples_per_axis);
-    io::write_png_gray(path_of("labels"), width, height, 8, std::vector<std::uint16_t>(coverage.label.begin(), coverage.label.end()));
+    io::write_png_gray(target_of("labels"), width, height, 8, std::vector<std::uint16_t>(coverage.label.begin(), coverage.label.end()));
   }
   // The record: what a manifest line holds.
   Json glints = Json::array();
@@ -762,11 +787,11 @@ void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& di
   // one whose record outlived a file.
   Json checks = Json::object();
   for (const auto& kind : spec.files) {
-    const std::string bytes = read_bytes(path_of(kind));
+    const std::string bytes = read_bytes(path_of(kind), std::numeric_limits<std::uint64_t>::max());
     checks[kind] = {{"bytes", bytes.size()}, {"fnv1a64", content_hash(bytes)}};
   }
   const Json record = {{"index", index}, {"parameters", values}, {"files", files}, {"checks", checks}, {"truth", summary}};
-  io::write_text_atomically(record_path(dir, index, spec.count), record.dump() + "\n");
+  io::write_text_atomically(io::WriteTarget::in_own_directory(record_path(dir, index, spec.count)), record.dump() + "\n");
 }
 
 /// Whether sample `index` is complete in `dir`: its record, and every file it names with the
@@ -776,8 +801,7 @@ bool sample_complete(const fs::path& dir, std::uint64_t index, std::uint64_t cou
   std::error_code ec;
   if (!fs::is_regular_file(fs::symlink_status(record_file, ec))) return false;
   try {
-    // A record is small: bounded, so that a huge or endless file is not read.
-    const auto record_bytes = io::read_regular_file(record_file, 1u << 20);
+    const auto record_bytes = io::read_regular_file(record_file, max_record_bytes);
     const Json record = Json::parse(std::string(record_bytes.begin(), record_bytes.end()));
     const std::string name = index_name(index, count);
     // Every file of the dataset's kinds, no fewer and no others.
@@ -808,11 +832,15 @@ bool write_manifest_if_complete(const fs::path& dir, std::uint64_t count) {
   for (std::uint64_t i = 0; i < count; ++i)
     if (!fs::exists(record_path(dir, i, count))) return false;
   std::string manifest;
-  for (std::uint64_t i = 0; i < count; ++i) manifest += read_bytes(record_path(dir, i, count));
+  try {
+    for (std::uint64_t i = 0; i < count; ++i) manifest += read_bytes(record_path(dir, i, count), max_record_bytes);
+  } catch (const std::runtime_error&) {
+    return false;  // a record that is a link, or too large to be one: not complete
+  }
   try {
     io::write_text_atomically(dir / "manifest.jsonl", manifest);
   } catch (const std::exception&) {
-    if (!fs::exists(dir / "manifest.jsonl") || read_bytes(dir / "manifest.jsonl") != manifest) throw;
+    if (!fs::exists(dir / "manifest.jsonl") || read_bytes(dir / "manifest.jsonl", manifest.size()) != manifest) throw;
   }
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string file = entry.path().filename().string();
@@ -982,7 +1010,7 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
           throw core::ValidationError({"dataset merge: " + name + " differs between " + holders.front().string() +
                                        " and " + holders[h].string()});
       if (fs::weakly_canonical(holders.front() / name) == fs::weakly_canonical(output / name)) continue;
-      io::write_text_atomically(output / name, *bytes);
+      io::write_text_atomically(io::WriteTarget::in_own_directory(output / name), *bytes);
     }
     locks->unlock(i);
   }

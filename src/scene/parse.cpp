@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/io/input_file.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "sections/sections.hpp"
 
@@ -61,8 +62,19 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
 }
 
 Json read_json_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw core::ValidationError({path.string() + ": cannot open the file"});
+  // Only a regular file of bounded size (a FIFO would block, a device never end); a scene
+  // with 100 000 LEDs takes about 5 MB.
+  constexpr std::uint64_t max_json_bytes = std::uint64_t{256} << 20;
+  std::vector<std::uint8_t> bytes;
+  {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw core::ValidationError({path.string() + ": cannot open the file"});
+    try {
+      bytes = io::read_regular_file(path, max_json_bytes);
+    } catch (const std::runtime_error& e) {
+      throw core::ValidationError({printable(e.what())});
+    }
+  }
   Json document;
   // Refuse repeated keys (JSON leaves them undefined; nlohmann keeps the last silently) and
   // absurd nesting (no scene needs more than a few levels).
@@ -78,16 +90,22 @@ Json read_json_file(const std::filesystem::path& path) {
     if (event == Json::parse_event_t::key && !keys_by_level.empty()) {
       const auto key = parsed.get<std::string>();
       if (!keys_by_level.back().insert(key).second)
-        throw core::ValidationError({path.string() + ": the key \"" + key +
-                                     "\" appears twice in one object"});
+        throw core::ValidationError({path.string() + ": the key " + show(Json(key)) + " appears twice in one object"});
     }
     return true;
   };
   try {
-    document = Json::parse(in, check);
+    document = Json::parse(bytes.begin(), bytes.end(), check);
   } catch (const Json::exception& e) {
-    // parse_error, and out_of_range for numbers beyond double's range (1e400).
-    throw core::ValidationError({path.string() + ": not valid JSON: " + e.what()});
+    // parse_error, and out_of_range for numbers beyond double's range (1e400). The parser's
+    // "last read: '...'" quotes the file, which may be anything (a key, someone's secret
+    // named as a scene): the position says where, without the content.
+    std::string what = e.what();
+    if (const auto quote = what.find("; last read: '"); quote != std::string::npos) {
+      const auto expected = what.rfind("'; expected ");
+      what.erase(quote, expected != std::string::npos && expected > quote ? expected + 1 - quote : std::string::npos);
+    }
+    throw core::ValidationError({path.string() + ": not valid JSON: " + printable(what)});
   }
   return document;
 }
