@@ -336,20 +336,31 @@ TEST(Exr, TruncatedFilesAndHugeWindowsAreRefused) {
   const auto at = std::search(original.begin(), original.end(), key.begin(), key.end());
   ASSERT_NE(at, original.end());
   const std::size_t values = static_cast<std::size_t>(at - original.begin()) + key.size() + 4;
-  auto patched = original;
-  const std::int32_t huge = 19999;
-  std::memcpy(patched.data() + values + 8, &huge, 4);
-  std::memcpy(patched.data() + values + 12, &huge, 4);
-  // Room for the line-offset table that OpenEXR reads with the header (zeros: no valid offset).
-  patched.resize(patched.size() + (1u << 16), 0);
-  const fs::path bomb = dir.path / "bomb.exr";
-  put_bytes(bomb, patched);
-  try {
-    eyeray::io::read_exr(bomb);
-    ADD_FAILURE() << "a 20000 x 20000 window was read";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("20000 x 20000 pixels: outside"), std::string::npos) << e.what();
-  }
+  // A window of side x side pixels, refused before any table of its size is made: beyond
+  // 16384 a side by OpenEXR's own header check (set to eyeray's limit), beyond 2^26 pixels
+  // by eyeray's.
+  auto refusal_of_window = [&](std::int32_t side) -> std::string {
+    auto patched = original;
+    const std::int32_t last = side - 1;
+    std::memcpy(patched.data() + values + 8, &last, 4);
+    std::memcpy(patched.data() + values + 12, &last, 4);
+    // Room for the line-offset table that OpenEXR reads with the header (zeros: no valid offset).
+    patched.resize(patched.size() + (1u << 16), 0);
+    const fs::path bomb = dir.path / "bomb.exr";
+    put_bytes(bomb, patched);
+    try {
+      eyeray::io::read_exr(bomb);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  const std::string too_wide = refusal_of_window(20000);
+  EXPECT_NE(too_wide.find("The width of the data window exceeds the maximum width of 16384"), std::string::npos)
+      << too_wide;
+  const std::string too_many = refusal_of_window(9000);
+  EXPECT_NE(too_many.find("9000 x 9000 pixels: outside 1 .. 16384 a side and 67108864 pixels"), std::string::npos)
+      << too_many;
   // And only regular files.
   ASSERT_EQ(::mkfifo((dir.path / "fifo.exr").c_str(), 0600), 0);
   EXPECT_THROW(eyeray::io::read_exr(dir.path / "fifo.exr"), std::runtime_error);

@@ -9,6 +9,9 @@
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+
+#include <algorithm>
+#include <limits>
 #include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
@@ -81,6 +84,12 @@ ExrImage read_exr(const std::filesystem::path& path, const ExrReadLimits& limits
   const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
   try {
     MemoryStream stream(bytes, path.string());
+    // OpenEXR's own sanity check of the header, before it sizes its tables (the line offsets
+    // of a data window claiming 2^31 lines): a process-wide setting, the same on every call
+    // with the default limits.
+    const int max_side = static_cast<int>(std::min<std::int64_t>(limits.max_side_px, std::numeric_limits<int>::max()));
+    Imf::Header::setMaxImageSize(max_side, max_side);
+    Imf::Header::setMaxTileSize(max_side, max_side);
     Imf::InputFile file(stream);
     // The size from the header, checked before anything is allocated or decoded.
     const auto window = file.header().dataWindow();
