@@ -491,15 +491,23 @@ TEST(DatasetRun, MergeWaitsForASampleARunHoldsInTheOutput) {
   pipeline::run_dataset(spec, claim);
   SampleLockHolder holder(dir / "out", 1);  // sample 1 held as by another run
   std::uint64_t missing = 99;
-  std::thread merge([&] { missing = pipeline::merge_datasets({dir / "whole"}, dir / "out"); });
+  std::string failure;
+  std::thread merge([&] {
+    try {
+      missing = pipeline::merge_datasets({dir / "whole"}, dir / "out");
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+  });
   // Sample 0 merged, then the merge waits at sample 1 for as long as the lock is held.
-  for (int k = 0; k < 200 && !fs::exists(dir / "out" / "records" / "000000.json"); ++k)
+  for (int k = 0; k < 6000 && !fs::exists(dir / "out" / "records" / "000000.json"); ++k)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_TRUE(fs::exists(dir / "out" / "records" / "000000.json"));
   EXPECT_FALSE(fs::exists(dir / "out" / "records" / "000001.json"));
   holder.release();
   merge.join();
+  EXPECT_EQ(failure, "");
   EXPECT_EQ(missing, 0u);
   EXPECT_EQ(contents(dir / "out"), reference);
 }

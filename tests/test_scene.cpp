@@ -968,18 +968,23 @@ TEST(SceneFile, OnlyRegularFilesAreReadAndTheirContentIsNotEchoed) {
   } catch (const ValidationError& e) {
     EXPECT_EQ(e.messages(), std::vector<std::string>{fifo.string() + ": not a regular file"});
   }
-  const fs::path secret = dir.path() / "secret.txt";
-  write(secret, "hunter2-password\n");
-  try {
-    load_scene_file(secret);
-    FAIL() << "a text file was read as a scene";
-  } catch (const ValidationError& e) {
-    ASSERT_EQ(e.messages().size(), 1u);
-    EXPECT_EQ(e.messages()[0].find("hunter2"), std::string::npos) << e.messages()[0];
-    EXPECT_EQ(e.messages()[0].rfind(secret.string() + ": not valid JSON: [json.exception.parse_error.101] parse error at "
-                                    "line 1, column ", 0),
-              0u)
-        << e.messages()[0];
+  // An unterminated string makes the parser's token the whole line; a token may also forge
+  // the parser's own "'; expected" continuation.
+  for (const std::string text : {std::string("\"hunter2-password\n"), std::string("\"x'; expected hunter2\n"),
+                                  std::string("[1, 2, hunter2]")}) {
+    const fs::path secret = dir.path() / "secret.txt";
+    write(secret, text);
+    try {
+      load_scene_file(secret);
+      ADD_FAILURE() << "a text file was read as a scene";
+    } catch (const ValidationError& e) {
+      ASSERT_EQ(e.messages().size(), 1u);
+      EXPECT_EQ(e.messages()[0].find("hunter2"), std::string::npos) << e.messages()[0];
+      EXPECT_EQ(e.messages()[0].rfind(secret.string() + ": not valid JSON: [json.exception.parse_error.101] parse "
+                                      "error at line ", 0),
+                0u)
+          << e.messages()[0];
+    }
   }
   const fs::path dup = dir.path() / "dup.json";
   write(dup, "{\"a\\u001b[31mb\": 1, \"a\\u001b[31mb\": 2}");

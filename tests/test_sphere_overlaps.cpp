@@ -3,7 +3,10 @@
 // touching, clusters, and lists where everything overlaps (the search's shortcut).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <random>
+#include <stdexcept>
 
 #include "eyeray/core/sphere_overlaps.hpp"
 
@@ -38,7 +41,7 @@ std::vector<Ball> random_balls(std::mt19937_64& rng, std::size_t n, double box_m
 
 TEST(BallOverlaps, MatchesEveryPairTestOnRandomLists) {
   std::mt19937_64 rng(20261221);
-  int lists_with_overlaps = 0;
+  int lists_with_overlaps = 0, crowded = 0;
   for (int trial = 0; trial < 60; ++trial) {
     const std::size_t n = 50 + 20 * trial;
     const bool log_radii = trial % 2 == 1;
@@ -46,12 +49,20 @@ TEST(BallOverlaps, MatchesEveryPairTestOnRandomLists) {
     const double box = 20.0 + 40.0 * (trial % 5);
     auto balls = random_balls(rng, n, box, log_radii ? 1e-3 : 0.5, log_radii ? 50.0 : 3.0, log_radii);
     const auto expected = brute_force(balls);
-    const auto found = overlapping_balls(balls);
-    ASSERT_FALSE(found.truncated) << "trial " << trial;
+    const auto found = overlapping_balls(balls, std::numeric_limits<std::size_t>::max());
+    if (found.truncated) {
+      // A crowded cell: a non-empty subset of the true pairs.
+      ++crowded;
+      ASSERT_FALSE(found.pairs.empty()) << "trial " << trial;
+      for (const auto& pair : found.pairs)
+        EXPECT_TRUE(std::binary_search(expected.begin(), expected.end(), pair)) << "trial " << trial;
+      continue;
+    }
     EXPECT_EQ(found.pairs, expected) << "trial " << trial << " (" << n << " balls)";
     lists_with_overlaps += !expected.empty();
   }
   EXPECT_GT(lists_with_overlaps, 10);  // the comparison saw overlaps, not only empty lists
+  EXPECT_LT(crowded, 20);              // and was exact on most lists
 }
 
 TEST(BallOverlaps, ExactTouchingCountsAndNearMissesDoNot) {
@@ -102,6 +113,36 @@ TEST(BallOverlaps, DisjointGridIsEmpty) {
   const auto found = overlapping_balls(balls);
   EXPECT_FALSE(found.truncated);
   EXPECT_TRUE(found.pairs.empty());
+}
+
+TEST(BallOverlaps, TheCapBoundsPairsOnEveryLevel) {
+  // Balls of 60 levels stacked over one point (each cell within its level's 64, so no
+  // crowded-cell shortcut): every pair overlaps; the search stops at the cap.
+  std::vector<Ball> balls;
+  for (int k = -50; k < 10; ++k)
+    for (int n = 0; n < 64; ++n) {
+      const double r = 0.75 * std::ldexp(1.0, k - 1);
+      balls.push_back({Vec3((n % 2 ? 0.1 : -0.1) * r, (n / 2 % 2 ? 0.1 : -0.1) * r, (n / 4 % 2 ? 0.1 : -0.1) * r), r});
+    }
+  const auto found = overlapping_balls(balls, 500);
+  EXPECT_TRUE(found.truncated);
+  EXPECT_EQ(found.pairs.size(), 500u);
+  // Tiny balls merged into the finest level (radius 1e-20 beside a centre 1e5 away): the
+  // same, and the pairs are real.
+  std::vector<Ball> tiny(20000, Ball{Vec3(3, 4, 5), 1e-20});
+  tiny.push_back({Vec3(1e5, 0, 0), 1.0});
+  const auto merged = overlapping_balls(tiny);
+  EXPECT_TRUE(merged.truncated);
+  EXPECT_EQ(merged.pairs.size(), 1000u);
+  for (const auto& [i, j] : merged.pairs) EXPECT_LT(i, 20000u);
+}
+
+TEST(BallOverlaps, InvalidBallsAreRefused) {
+  const Vec3 o = Vec3::Zero();
+  EXPECT_THROW(overlapping_balls({Ball{o, 0.0}, Ball{o, 1.0}}), std::invalid_argument);
+  EXPECT_THROW(overlapping_balls({Ball{o, -1.0}}), std::invalid_argument);
+  EXPECT_THROW(overlapping_balls({Ball{o, std::numeric_limits<double>::infinity()}}), std::invalid_argument);
+  EXPECT_THROW(overlapping_balls({Ball{Vec3(std::nan(""), 0, 0), 1.0}}), std::invalid_argument);
 }
 
 TEST(BallOverlaps, ShortLists) {

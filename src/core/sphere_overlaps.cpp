@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <stdexcept>
 #include <unordered_map>
 
 namespace eyeray::core {
@@ -50,8 +51,11 @@ bool touch(const Ball& a, const Ball& b) { return !((a.centre - b.centre).norm()
 
 }  // namespace
 
-BallOverlaps overlapping_balls(const std::vector<Ball>& balls) {
+BallOverlaps overlapping_balls(const std::vector<Ball>& balls, std::size_t most_pairs) {
   BallOverlaps result;
+  for (const Ball& b : balls)
+    if (!(b.radius > 0.0) || !std::isfinite(b.radius) || !b.centre.allFinite())
+      throw std::invalid_argument("overlapping_balls: every radius must be positive and finite, every centre finite");
   if (balls.size() < 2) return result;
 
   // Cell indices must fit in 64 bits: levels finer than (extent / 2^60) are merged into that
@@ -81,7 +85,11 @@ BallOverlaps overlapping_balls(const std::vector<Ball>& balls) {
         .push_back(i);
   }
 
-  auto add = [&](std::size_t a, std::size_t b) { result.pairs.emplace_back(std::max(a, b), std::min(a, b)); };
+  // Each pair is found once (below), so the count of pairs found is exact until the cap.
+  auto add = [&](std::size_t a, std::size_t b) {
+    result.pairs.emplace_back(std::max(a, b), std::min(a, b));
+    if (result.pairs.size() >= most_pairs) result.truncated = true;
+  };
   auto sorted = [&]() {
     std::sort(result.pairs.begin(), result.pairs.end());
     result.pairs.erase(std::unique(result.pairs.begin(), result.pairs.end()), result.pairs.end());
@@ -91,15 +99,16 @@ BallOverlaps overlapping_balls(const std::vector<Ball>& balls) {
   // A crowded cell proves an overlap: report those among its first 65 balls and stop.
   for (const auto& [key, members] : cells) {
     if (members.size() <= most_disjoint_per_cell || !level_packed.at(key.level)) continue;
-    for (std::size_t u = 0; u <= most_disjoint_per_cell; ++u)
-      for (std::size_t v = 0; v < u; ++v)
+    for (std::size_t u = 0; u <= most_disjoint_per_cell && result.pairs.size() < most_pairs; ++u)
+      for (std::size_t v = 0; v < u && result.pairs.size() < most_pairs; ++v)
         if (touch(balls[members[u]], balls[members[v]])) add(members[u], members[v]);
     result.truncated = true;
+    if (result.pairs.size() >= most_pairs) break;
   }
   if (result.truncated) return sorted();
 
   // Every pair from its finer ball (or, on one level, from its lower index), so once.
-  for (std::size_t a = 0; a < balls.size(); ++a) {
+  for (std::size_t a = 0; a < balls.size() && !result.truncated; ++a) {
     const Ball& ball = balls[a];
     for (auto it = level_packed.lower_bound(level[a]); it != level_packed.end(); ++it) {
       const int k = it->first;
@@ -119,6 +128,7 @@ BallOverlaps overlapping_balls(const std::vector<Ball>& balls) {
             for (const std::size_t b : found->second) {
               if (b == a || (k == level[a] && b < a)) continue;
               if (touch(ball, balls[b])) add(a, b);
+              if (result.truncated) return sorted();
             }
           }
     }

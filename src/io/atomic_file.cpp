@@ -97,7 +97,7 @@ void write_file_atomically(const WriteTarget& target, const std::function<void(s
   const fs::path parent = path.has_parent_path() ? path.parent_path() : fs::path(".");
   if (target.directory_may_be_link()) {
     fs::create_directories(parent);
-  } else if (::mkdir(parent.c_str(), 0755) != 0 && errno != EEXIST) {
+  } else if (::mkdir(parent.c_str(), 0777) != 0 && errno != EEXIST) {  // the umask decides
     throw std::runtime_error(parent.string() + ": cannot create the directory (" + std::strerror(errno) + ")");
   }
   const OpenDirectory dir(parent, target.directory_may_be_link());
@@ -106,8 +106,7 @@ void write_file_atomically(const WriteTarget& target, const std::function<void(s
   std::string temporary;
   bool created = false;
   for (int attempt = 0; attempt < 16 && !created; ++attempt) {
-    temporary = ".";
-    temporary.append(final_name).append(".tmp.").append(temporary_suffix()).append(path.extension().string());
+    temporary = "." + final_name + ".tmp." + temporary_suffix() + path.extension().string();
     created = create_exclusively_at(dir.fd(), temporary, bytes, (parent / temporary).string());
   }
   if (!created) throw std::runtime_error((parent / temporary).string() + ": cannot create the file (taken)");

@@ -10,8 +10,7 @@
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 
-#include <algorithm>
-#include <limits>
+#include <mutex>
 #include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
@@ -85,11 +84,15 @@ ExrImage read_exr(const std::filesystem::path& path, const ExrReadLimits& limits
   try {
     MemoryStream stream(bytes, path.string());
     // OpenEXR's own sanity check of the header, before it sizes its tables (the line offsets
-    // of a data window claiming 2^31 lines): a process-wide setting, the same on every call
-    // with the default limits.
-    const int max_side = static_cast<int>(std::min<std::int64_t>(limits.max_side_px, std::numeric_limits<int>::max()));
-    Imf::Header::setMaxImageSize(max_side, max_side);
-    Imf::Header::setMaxTileSize(max_side, max_side);
+    // of a data window claiming 2^31 lines). The setting is process-wide and applies to
+    // writing too, so it is set once, to the largest side eyeray reads or writes; a smaller
+    // limit of the caller's is eyeray's own check below.
+    static std::once_flag library_limit;
+    std::call_once(library_limit, [] {
+      const int side = static_cast<int>(ExrReadLimits{}.max_side_px);
+      Imf::Header::setMaxImageSize(side, side);
+      Imf::Header::setMaxTileSize(side, side);
+    });
     Imf::InputFile file(stream);
     // The size from the header, checked before anything is allocated or decoded.
     const auto window = file.header().dataWindow();

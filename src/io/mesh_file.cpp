@@ -12,6 +12,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <fcntl.h>
+#include <pthread.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -178,11 +179,11 @@ class ImporterProcess {
   ImporterProcess(const ImporterProcess&) = delete;
   ImporterProcess& operator=(const ImporterProcess&) = delete;
   ~ImporterProcess() {
+    // Killed before its pipe is closed: until then it cannot have exited on a broken pipe,
+    // so the pid is still the child's (even where SIGCHLD is ignored and the kernel reaps).
+    if (pid_ > 0) ::kill(pid_, SIGKILL);
     close_pipe();
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      wait(nullptr, nullptr);
-    }
+    if (pid_ > 0) wait(nullptr, nullptr);
   }
   int read_fd() const { return read_fd_; }
   void close_pipe() {
@@ -236,6 +237,14 @@ model::TriangleMesh read_mesh_file(const std::filesystem::path& path, const Mesh
     // The child: limits first, then the import; it leaves by _exit, never returning into the
     // caller's code (no destructors or atexit handlers of the parent's objects run twice).
     ::close(pipe_fds[0]);
+    // The limits' signals as the kernel means them, whatever the host program set: default
+    // actions, unblocked (a host that ignores SIGALRM would otherwise lose the wall limit).
+    for (const int sig : {SIGALRM, SIGXCPU}) ::signal(sig, SIG_DFL);
+    sigset_t limits_signals;
+    sigemptyset(&limits_signals);
+    sigaddset(&limits_signals, SIGALRM);
+    sigaddset(&limits_signals, SIGXCPU);
+    ::pthread_sigmask(SIG_UNBLOCK, &limits_signals, nullptr);
     const rlimit cpu{static_cast<rlim_t>(options.max_seconds), static_cast<rlim_t>(options.max_seconds) + 1};
     ::setrlimit(RLIMIT_CPU, &cpu);
 #if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's shadow memory already exceeds any such limit

@@ -681,8 +681,9 @@ fs::path record_path(const fs::path& dir, std::uint64_t index, std::uint64_t cou
   return dir / "records" / (index_name(index, count) + ".json");
 }
 
-/// Removes the temporary files a killed run left for one sample (called just before that
-/// sample is rendered again, so never while another run writes it).
+/// Removes what a dead run (or merge) left of sample `name` in `dir`: the temporaries of its
+/// files and its record (one whose files are not all there; called only for an incomplete
+/// sample, under its lock).
 void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds, const std::string& name) {
   std::vector<std::string> subdirectories{"records"};
   for (const auto& k : kinds) subdirectories.push_back(directory_of(k));
@@ -702,6 +703,7 @@ void remove_leftovers(const fs::path& dir, const std::vector<std::string>& kinds
       throw std::runtime_error(d.string() + ": cannot list (" + std::strerror(errno) + ")");
     }
     std::vector<std::string> doomed;
+    if (sub == "records") doomed.push_back(name + ".json");
     while (const dirent* entry = ::readdir(listing)) {
       const std::string file = entry->d_name;
       // io::write_*_atomically's temporaries: ".<name>.<extension>.tmp.<pid>...".
@@ -929,9 +931,7 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
       continue;
     }
     const std::string name = index_name(i, spec.count);
-    std::error_code ignored;
-    fs::remove(record_path(dir, i, spec.count), ignored);  // a record whose files are not all there
-    remove_leftovers(dir, spec.files, name);
+    remove_leftovers(dir, spec.files, name);  // and a record whose files are not all there
     render_sample(spec, base, dir, i);
     locks->unlock(i);
     ++report.rendered;
@@ -942,7 +942,10 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   report.manifest_written = write_manifest_if_complete(dir, spec.count);
   report.missing = 0;
   if (!report.manifest_written)
-    for (std::uint64_t i = 0; i < spec.count; ++i) report.missing += !fs::exists(record_path(dir, i, spec.count));
+    for (std::uint64_t i = 0; i < spec.count; ++i) {
+      std::error_code ec;  // as the manifest counts them: a record that is a link is missing
+      report.missing += !fs::is_regular_file(fs::symlink_status(record_path(dir, i, spec.count), ec));
+    }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return report;
 }
@@ -1000,10 +1003,12 @@ std::uint64_t merge_datasets(const std::vector<fs::path>& inputs, const fs::path
       locks->unlock(i);
       continue;
     }
+    remove_leftovers(output, kinds, sample);  // a killed merge's or run's, as a run does
     for (const auto& [name, size, hash] : copies) {
-      // The bytes copied are the bytes checked: read once, held against the record's hash.
+      // The bytes copied are the bytes checked: read once, held against the record's hash
+      // (and the record against the record parsed above).
       const auto bytes = read_sample_file(holders.front() / name, size);
-      if (!bytes || (!hash.empty() && content_hash(*bytes) != hash))
+      if (!bytes || (hash.empty() ? *bytes != *record_bytes : content_hash(*bytes) != hash))
         throw core::ValidationError({"dataset merge: " + (holders.front() / name).string() + " changed while merged"});
       for (std::size_t h = 1; h < holders.size(); ++h)
         if (read_sample_file(holders[h] / name, size) != bytes)

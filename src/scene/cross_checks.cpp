@@ -54,13 +54,13 @@ void check_leds_apart(const std::vector<model::LedParameters>& leds, Problems& p
                  num((led.position_mm - other.position_mm).norm()) + " mm apart, radii " + num(led.radius_mm) +
                  " + " + num(other.radius_mm) + " mm)");
   }
-  if (overlaps.truncated || overlaps.pairs.size() > most_reported)
-    problems.add("leds: " +
-                 (overlaps.truncated ? std::string("more LED spheres overlap (the search stopped at the first "
-                                                   "crowded region)")
-                                     : std::to_string(overlaps.pairs.size() - most_reported) +
-                                           " more pairs of LED spheres overlap") +
-                 "; no two LED spheres may touch");
+  if (overlaps.truncated)
+    problems.add("leds: at least " + std::to_string(overlaps.pairs.size()) +
+                 " pairs of LED spheres overlap (the check stops at 1000 pairs, or at a small region holding more "
+                 "LEDs than fit there apart); no two LED spheres may touch");
+  else if (overlaps.pairs.size() > most_reported)
+    problems.add("leds: " + std::to_string(overlaps.pairs.size() - most_reported) +
+                 " more pairs of LED spheres overlap; no two LED spheres may touch");
 }
 
 }  // namespace

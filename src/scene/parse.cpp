@@ -101,10 +101,8 @@ Json read_json_file(const std::filesystem::path& path) {
     // "last read: '...'" quotes the file, which may be anything (a key, someone's secret
     // named as a scene): the position says where, without the content.
     std::string what = e.what();
-    if (const auto quote = what.find("; last read: '"); quote != std::string::npos) {
-      const auto expected = what.rfind("'; expected ");
-      what.erase(quote, expected != std::string::npos && expected > quote ? expected + 1 - quote : std::string::npos);
-    }
+    // Everything after the quote goes: the token may itself hold "'; expected ...".
+    if (const auto quote = what.find("; last read: "); quote != std::string::npos) what.erase(quote);
     throw core::ValidationError({path.string() + ": not valid JSON: " + printable(what)});
   }
   return document;

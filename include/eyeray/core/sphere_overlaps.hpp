@@ -23,13 +23,16 @@ struct BallOverlaps {
   /// Pairs (i, j) with i > j whose balls touch or overlap (|c_i - c_j| <= r_i + r_j), sorted by
   /// i, then j. Complete unless `truncated`.
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
-  /// True when a cell held more balls than disjoint balls of its level can fill (so the list
-  /// overlaps somewhere) and the search stopped at the overlaps found there: `pairs` is then a
-  /// non-empty subset. This bounds the work for lists where everything overlaps everything.
+  /// True when `pairs` is a non-empty subset: the search stopped at `most_pairs` pairs, or when
+  /// a cell held more balls than disjoint balls of its level can fill (so the list overlaps
+  /// there), at the overlaps found in that cell. This bounds the work and the memory for lists
+  /// where everything overlaps everything.
   bool truncated = false;
 };
 
-/// The touching or overlapping pairs of `balls` (radii > 0, finite centres).
-BallOverlaps overlapping_balls(const std::vector<Ball>& balls);
+/// The touching or overlapping pairs of `balls`, at most `most_pairs` of them. Throws
+/// std::invalid_argument for a radius that is not positive and finite or a centre that is
+/// not finite.
+BallOverlaps overlapping_balls(const std::vector<Ball>& balls, std::size_t most_pairs = 1000);
 
 }  // namespace eyeray::core
