@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "eyeray/io/png.hpp"
+#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/sampling.hpp"
 #include "eyeray/scene/scene.hpp"
@@ -745,6 +746,79 @@ TEST(Render, ThinLensFocusesAndBlursAsTheClosedForm) {
   const auto back = cam.project_world_point(p_focus);
   ASSERT_TRUE(back.has_value());
   EXPECT_LT((*back - p_img).norm(), 1e-9);
+}
+
+// ---- float precision far from the origin -------------------------------------------------
+
+/// The mean radiance of a scene (every camera sample shading, 4 per pixel), rendered as
+/// `eyeray render` does (the face's meshes in Embree's single precision).
+double mean_radiance(const scene::Json& document) {
+  const auto d = scene::parse_scene(document, std::filesystem::path(EYERAY_SOURCE_DIR) / "examples");
+  const auto s = scene::build_scene(d);
+  const eyeray::pipeline::SceneRenderer renderer(d, s);
+  const auto image = renderer.render();
+  double sum = 0.0;
+  for (const float v : image) sum += v;
+  return sum / static_cast<double>(image.size());
+}
+
+/// An example at 80 x 60 pixels (the same field of view), 4 samples, no lens and no sensor.
+scene::Json small_example(const std::string& name) {
+  scene::Json d = scene::read_json_file(std::filesystem::path(EYERAY_SOURCE_DIR) / "examples" / name);
+  auto& c = d["camera"];
+  c["pixel_pitch_um"] = c.value("pixel_pitch_um", 3.0) * c["resolution_px"][0].get<double>() / 80.0;
+  c["resolution_px"] = {80, 60};
+  c.erase("f_number");
+  d.erase("sensor");
+  d["render"] = {{"samples_per_pixel", 4}, {"shading_samples_per_pixel", 0}, {"max_bounces", 2}};
+  return d;
+}
+
+// The face's triangles and hairs are single precision: far from the origin a hit is off the
+// surface by float roundings of its coordinates, and rays that leave it from 1e-4 mm off fell
+// back onto it (a face 1e4 mm from the origin rendered 36 % darker, one at 1e5 mm 45 %). The
+// offset grows with the coordinates: the same face anywhere in the world renders the same.
+TEST(FloatPrecision, AFaceFarFromTheOriginRendersAsAtTheOrigin) {
+  const scene::Json base = small_example("near-eye-face.json");
+  const double at_origin = mean_radiance(base);
+  ASSERT_GT(at_origin, 0.0);
+  for (const double shift : {1e4, 99000.0}) {
+    scene::Json d = base;
+    auto add = [&](scene::Json& v) {
+      for (auto& x : v) x = x.get<double>() + shift;
+    };
+    add(d["eye"]["position_mm"]);
+    add(d["eye"]["gaze"]["target_mm"]);
+    add(d["camera"]["position_mm"]);
+    add(d["camera"]["look_at_mm"]);
+    for (auto& led : d["leds"]) add(led["position_mm"]);
+    const double shifted = mean_radiance(d);
+    EXPECT_NEAR(shifted / at_origin, 1.0, 0.02) << "shifted by " << shift << " mm in x, y and z";
+  }
+}
+
+// The same from the camera's side: a camera 30 times as far (18 m, with a 30 times longer
+// lens, the LEDs as far and as much brighter) sees the face as the one at 600 mm does (a
+// 1e-4 mm offset rendered it 45 % darker).
+TEST(FloatPrecision, AFarCameraSeesTheFaceAsANearOne) {
+  const scene::Json base = small_example("remote-face.json");
+  auto farther = [&](double k) {
+    scene::Json d = base;
+    const auto& look = d["camera"]["look_at_mm"];
+    auto away = [&](scene::Json& p) {
+      for (int i = 0; i < 3; ++i) p[i] = look[i].get<double>() + k * (p[i].get<double>() - look[i].get<double>());
+    };
+    away(d["camera"]["position_mm"]);
+    d["camera"]["focal_length_mm"] = k * d["camera"]["focal_length_mm"].get<double>();
+    for (auto& led : d["leds"]) {
+      away(led["position_mm"]);
+      led["radiant_intensity_mw_sr"] = k * k * led.value("radiant_intensity_mw_sr", 5.0);
+    }
+    return d;
+  };
+  const double near = mean_radiance(farther(1.0)), far = mean_radiance(farther(30.0));
+  ASSERT_GT(near, 0.0);
+  EXPECT_NEAR(far / near, 1.0, 0.03);
 }
 
 }  // namespace

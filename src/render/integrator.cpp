@@ -26,6 +26,7 @@
 #include <tbb/blocked_range2d.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -45,6 +46,17 @@ Vec3 to_world(const Vec3& local, const Vec3& n) {
   Vec3 t, b;
   orthonormal_basis(n, t, b);
   return unit(local.x() * t + local.y() * b + local.z() * n);
+}
+
+/// How far off a triangle or curve hit the next rays start (mm). Embree meets them in single
+/// precision, so the hit point is off the surface by some float roundings of the larger of
+/// its coordinates and its distance along the ray (Woop et al. 2013's error bounds are a few
+/// ulps): 16 of them, 2^-20 relative, and never less than 0.1 um. Near the origin (a near-eye
+/// scene: coordinates and distances of tens of mm) that is the 0.1 um floor; a camera 1 m
+/// away needs 1 um, one at 100 m 0.1 mm.
+double mesh_spawn_offset_mm(const SurfaceHit& hit) {
+  const double scale = hit.point.cwiseAbs().maxCoeff() + std::abs(hit.t);
+  return std::max(1e-4, std::ldexp(scale, -20));
 }
 
 double power_heuristic(double pdf_a, double pdf_b) {
@@ -266,7 +278,7 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
     offset_hit = hit_in;
     Vec3 side = hit_in.geometric_normal;
     if (side.dot(d) > 0.0) side = -side;
-    offset_hit.point += 1e-4 * side;
+    offset_hit.point += mesh_spawn_offset_mm(hit_in) * side;
     Vec3 shading = hit_in.normal;
     // Skin's pores and fine lines bend the shading normal (a bump map).
     if (row.bump) {
