@@ -117,7 +117,7 @@ TEST(Face, BadEyelidParametersAreRefused) {
             std::vector<std::string>{
                 "eyelids.closedness: give either closedness or upper_openness/lower_openness, not both"});
   EXPECT_EQ(messages(R"({"eyelids": {"fissure_width_mm": 30}})"),
-            std::vector<std::string>{"eyelids.fissure_width_mm = 30: must be in (0.0, 24.6)"});
+            std::vector<std::string>{"eyelids.fissure_width_mm = 30: must be in [10.0, 24.6)"});
   EXPECT_EQ(messages(R"({"eyelids": {"lashes": 3}})").size(), 1u);
   EXPECT_TRUE(messages(R"({"eyelids": {}})").empty());
 }

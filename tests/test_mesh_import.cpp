@@ -195,7 +195,7 @@ TEST(MeshImport, BadHeadMeshesAreRefused) {
             std::string::npos);
   EXPECT_NE(first(R"({"file": "junk.obj"})").find("head_mesh.file = \"junk.obj\": cannot be read as a mesh"),
             std::string::npos);
-  EXPECT_EQ(first(R"({"file": "square.obj", "unit_mm": 0})"), "head_mesh.unit_mm = 0: must be in (0.0, 1000000.0]");
+  EXPECT_EQ(first(R"({"file": "square.obj", "unit_mm": 0})"), "head_mesh.unit_mm = 0: must be in [0.001, 1000000.0]");
   EXPECT_EQ(first(R"({"file": "square.obj", "scale": 2})"),
             "head_mesh.scale: unknown key (allowed here: allow_references_outside_folder, eye_centre, file, rotation_deg, "
             "unit_mm)");

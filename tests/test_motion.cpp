@@ -429,7 +429,7 @@ TEST(MotionScene, RefusesBadMotionNamingTheField) {
   refused(R"("motion": {"exposure_ms": 4, "eye": {"saccade": {"amplitude_deg": 5, "duration_ms": 0}}})",
           "motion.eye.saccade.duration_ms = 0");
   refused(R"("motion": {"exposure_ms": 4, "eye": {"saccade": {"duration_ms": 1000.5}}})",
-          "motion.eye.saccade.duration_ms = 1000.5: must be in (0.0, 1000.0]");
+          "motion.eye.saccade.duration_ms = 1000.5: must be in [1.0, 1000.0]");
   // Unknown keys are refused listing every allowed one, those only asked about too.
   refused(R"("motion": {"exposure_ms": 4, "foo": 1})", "rolling_shutter");
   refused(R"("motion": {"exposure_ms": 4, "eye": {"bogus": 1}})", "saccade");

@@ -330,7 +330,7 @@ TEST(SceneTypes, WrongTypesRefusedWithPathAndValue) {
       {R"({"eye": {"pupil_radius_mm": "2"}})",
        R"(eye.pupil_radius_mm = "2": must be a number in [0.05, 10.0])"},
       {R"({"leds": [{"radius_mm": null}]})",
-       "leds[0].radius_mm = null: must be a number in (0.0, 50.0]"},
+       "leds[0].radius_mm = null: must be a number in [0.01, 50.0]"},
       {R"({"camera": {"f_number": true}})",
        "camera.f_number = true: must be 0 (ideal pinhole) or in [0.5, 64]"},
       {R"({"camera": {"position_mm": 5}})",
@@ -391,11 +391,11 @@ TEST(SceneRanges, EveryRangedFieldRefusesOutOfRangeValues) {
       {R"({"eye": {"cornea_radius_mm": 3}})", "eye.cornea_radius_mm = 3: must be in [4.0, 15.0]"},
       {R"({"eye": {"cornea_radius_mm": 15.5}})", "eye.cornea_radius_mm = 15.5: must be in [4.0, 15.0]"},
       {R"({"eye": {"cornea_centre_offset_mm": 0}})",
-       "eye.cornea_centre_offset_mm = 0: must be in (0.0, 15.0]"},
+       "eye.cornea_centre_offset_mm = 0: must be in [1.0, 15.0]"},
       {R"({"eye": {"cornea_centre_offset_mm": 16}})",
-       "eye.cornea_centre_offset_mm = 16: must be in (0.0, 15.0]"},
-      {R"({"eye": {"iris_depth_mm": 0}})", "eye.iris_depth_mm = 0: must be in (0.0, 10.0]"},
-      {R"({"eye": {"iris_depth_mm": 10.5}})", "eye.iris_depth_mm = 10.5: must be in (0.0, 10.0]"},
+       "eye.cornea_centre_offset_mm = 16: must be in [1.0, 15.0]"},
+      {R"({"eye": {"iris_depth_mm": 0}})", "eye.iris_depth_mm = 0: must be in [0.5, 10.0]"},
+      {R"({"eye": {"iris_depth_mm": 10.5}})", "eye.iris_depth_mm = 10.5: must be in [0.5, 10.0]"},
       {R"({"eye": {"iris_radius_mm": 0.5}})", "eye.iris_radius_mm = 0.5: must be in [1.0, 10.0]"},
       {R"({"eye": {"iris_radius_mm": 11}})", "eye.iris_radius_mm = 11: must be in [1.0, 10.0]"},
       {R"({"eye": {"pupil_radius_mm": 0.01}})", "eye.pupil_radius_mm = 0.01: must be in [0.05, 10.0]"},
@@ -422,28 +422,28 @@ TEST(SceneRanges, EveryRangedFieldRefusesOutOfRangeValues) {
       {R"({"camera": {"resolution_px": [640, 20000]}})",
        "camera.resolution_px[1] = 20000: must be in [1.0, 16384.0]"},
       {R"({"camera": {"focal_length_mm": 0}})",
-       "camera.focal_length_mm = 0: must be in (0.0, 10000.0]"},
+       "camera.focal_length_mm = 0: must be in [0.1, 10000.0]"},
       {R"({"camera": {"pixel_pitch_um": -1}})",
-       "camera.pixel_pitch_um = -1: must be in (0.0, 1000.0]"},
+       "camera.pixel_pitch_um = -1: must be in [0.1, 1000.0]"},
       {R"({"camera": {"sensor_size_mm": [0, 3]}})",
-       "camera.sensor_size_mm[0] = 0: must be in (0.0, 1000.0]"},
-      {R"({"camera": {"fx_px": 0}})", "camera.fx_px = 0: must be in (0.0, 10000000.0]"},
+       "camera.sensor_size_mm[0] = 0: must be in [0.01, 1000.0]"},
+      {R"({"camera": {"fx_px": 0}})", "camera.fx_px = 0: must be in [1.0, 10000000.0]"},
       {R"({"camera": {"fx_px": 1000, "fy_px": -5}})",
-       "camera.fy_px = -5: must be in (0.0, 10000000.0]"},
+       "camera.fy_px = -5: must be in [1.0, 10000000.0]"},
       {R"({"camera": {"cx_px": 2e6}})", "camera.cx_px = 2000000.0: must be in [-1000000.0, 1000000.0]"},
       {R"({"camera": {"cy_px": -2e6}})", "camera.cy_px = -2000000.0: must be in [-1000000.0, 1000000.0]"},
       {R"({"camera": {"distortion": [0, 0, 0, 0, 2000]}})",
        "camera.distortion[4] = 2000: must be in [-1000.0, 1000.0]"},
       {R"({"camera": {"f_number": 0.2}})", "camera.f_number = 0.2: must be 0 (ideal pinhole) or in [0.5, 64]"},
       {R"({"camera": {"focus_distance_mm": 0}})",
-       "camera.focus_distance_mm = 0: must be in (0.0, 10000000.0]"},
+       "camera.focus_distance_mm = 0: must be in [0.001, 10000000.0]"},
       // LEDs
       {R"({"leds": [{"viewing_angle_deg": 180}]})",
        "leds[0].viewing_angle_deg = 180: must be in [0.5, 179.0]"},
       {R"({"leds": [{"viewing_angle_deg": 0}]})",
        "leds[0].viewing_angle_deg = 0: must be in [0.5, 179.0]"},
-      {R"({"leds": [{"radius_mm": 0}]})", "leds[0].radius_mm = 0: must be in (0.0, 50.0]"},
-      {R"({"leds": [{}, {"radius_mm": 51}]})", "leds[1].radius_mm = 51: must be in (0.0, 50.0]"},
+      {R"({"leds": [{"radius_mm": 0}]})", "leds[0].radius_mm = 0: must be in [0.01, 50.0]"},
+      {R"({"leds": [{}, {"radius_mm": 51}]})", "leds[1].radius_mm = 51: must be in [0.01, 50.0]"},
       {R"({"leds": [{"radiant_intensity_mw_sr": -1}]})",
        "leds[0].radiant_intensity_mw_sr = -1: must be in [0.0, 1000000.0]"},
       {R"({"leds": [{"wavelength_nm": 500}]})", "leds[0].wavelength_nm = 500: must be in [700.0, 1100.0]"},
@@ -1050,11 +1050,11 @@ std::vector<std::string> file_problems(const std::string& text) {
 
 TEST(SceneReview, DerivedFocalLengthMustBeUsable) {
   const auto m = problems_of(
-      R"({"camera": {"focal_length_mm": 10000, "sensor_size_mm": [1e-300, 1e-300]}})");
+      R"({"camera": {"focal_length_mm": 10000, "sensor_size_mm": [0.01, 0.01]}})");
   ASSERT_EQ(m.size(), 2u) << joined(m);
   EXPECT_EQ(m[0].rfind("camera.fx_px = ", 0), 0u) << m[0];
   EXPECT_NE(m[0].find("(derived from focal_length_mm and pixel_pitch_um or sensor_size_mm): must be "
-                      "in (0, 1e7] px"),
+                      "in [1, 1e7] px"),
             std::string::npos);
   EXPECT_EQ(m[1].rfind("camera.fy_px = ", 0), 0u) << m[1];
 }
@@ -1169,7 +1169,7 @@ TEST(SceneRender, BadValuesRefusedWithPathValueAndRule) {
       {R"({"render": {"max_bounces": 65}})", "render.max_bounces = 65: must be an integer in [0, 64]"},
       {R"({"render": {"depth_of_field": 1}})", "render.depth_of_field = 1: must be true or false"},
       {R"({"render": {"background_radiance": -1}})", "render.background_radiance = -1: must be in [0.0, 1000000.0]"},
-      {R"({"render": {"white_radiance": 0}})", "render.white_radiance = 0: must be in (0.0, 1000000000.0]"},
+      {R"({"render": {"white_radiance": 0}})", "render.white_radiance = 0: must be in [1e-12, 1000000000.0]"},
       {R"({"render": {"coverage_samples_per_axis": 0}})",
        "render.coverage_samples_per_axis = 0: must be an integer in [1, 64]"},
       {R"({"render": {"materials": {"sclera_albedo": 1.5}}})",

@@ -17,6 +17,7 @@
 #include <vector>
 #include <unistd.h>
 
+#include "doc_tables.hpp"
 #include "eyeray/scene/scene.hpp"
 
 namespace {
@@ -25,6 +26,11 @@ namespace fs = std::filesystem;
 using eyeray::core::Vec3;
 using eyeray::scene::Json;
 using eyeray::scene::SceneDescription;
+using eyeray::test_support::comma_parts;
+using eyeray::test_support::read_doc_tables;
+using eyeray::test_support::scene_for;
+using eyeray::test_support::split_row;
+using eyeray::test_support::triangle_file;
 
 // ---- the doc's tables ----------------------------------------------------------------------
 
@@ -37,107 +43,32 @@ struct DocumentedDefault {
   int line = 0;
 };
 
-std::vector<std::string> split_row(const std::string& line) {
-  // Cells between unescaped '|' (an escaped "\|" is part of a cell).
-  std::vector<std::string> cells;
-  std::string cell;
-  for (std::size_t i = 1; i < line.size(); ++i) {
-    if (line[i] == '|' && line[i - 1] != '\\') {
-      cells.push_back(cell);
-      cell.clear();
-    } else {
-      cell += line[i];
-    }
-  }
-  for (auto& c : cells) {
-    const auto a = c.find_first_not_of(' '), b = c.find_last_not_of(' ');
-    c = a == std::string::npos ? "" : c.substr(a, b - a + 1);
-  }
-  return cells;
-}
-
-/// The backticked names in a cell, in order.
-std::vector<std::string> backticked(const std::string& cell) {
-  std::vector<std::string> out;
-  static const std::regex code("`([^`]*)`");
-  for (auto it = std::sregex_iterator(cell.begin(), cell.end(), code); it != std::sregex_iterator(); ++it)
-    out.push_back((*it)[1]);
-  return out;
-}
-
-/// Splits "a, b" into its parts (for cells that give one default per key).
-std::vector<std::string> comma_parts(const std::string& text) {
-  std::vector<std::string> parts;
-  std::stringstream in(text);
-  std::string part;
-  while (std::getline(in, part, ',')) parts.push_back(part.substr(part.find_first_not_of(' ')));
-  return parts;
-}
-
-/// The tables of the doc's sections: a section is a heading naming a scene path in backticks
-/// ("## `camera`", "### `eye.gaze`", "## `leds[i]`") or "## Top level", or, when `headings` is
-/// given, a heading listed there (its text after the #s -> the section's path). A table counts
-/// when its header has a column starting with `column` ("default"). A header "default (upper,
-/// lower)" gives each key twice, as upper.key and lower.key; a row naming several keys gives
-/// one default per key ("4.5, 5.0") or one for all. Empty cells are left out.
+/// The documented defaults of the doc's key tables (doc_tables.hpp): a table counts when its
+/// header has a column starting with `column` ("default"). A header "default (upper, lower)"
+/// gives each key twice, as upper.key and lower.key; a row naming several keys gives one
+/// default per key ("4.5, 5.0") or one for all. Empty cells are left out.
 std::vector<DocumentedDefault> read_documented_defaults(const fs::path& file, const std::string& column = "default",
                                                         const std::map<std::string, std::string>& headings = {}) {
-  std::ifstream in(file);
-  EXPECT_TRUE(in) << file;
   std::vector<DocumentedDefault> out;
-  std::optional<std::string> section;
-  std::vector<std::string> header;
-  int default_column = -1, type_column = -1, key_column = -1;
-  bool per_lid = false, in_table = false;
-  std::string line;
-  for (int number = 1; std::getline(in, line); ++number) {
-    if (line.rfind("#", 0) == 0) {
-      const auto names = backticked(line);
-      const std::string title = line.substr(line.find_first_not_of("# "));
-      if (!headings.empty()) section = headings.contains(title) ? std::optional(headings.at(title)) : std::nullopt;
-      else if (line.find("Top level") != std::string::npos) section = "";
-      else if (!names.empty()) section = std::regex_replace(names.front(), std::regex("\\[i\\]"), "[0]");
-      else section.reset();
-      in_table = false;
-      continue;
-    }
-    if (line.rfind("|", 0) != 0) {
-      in_table = false;
-      continue;
-    }
-    const auto cells = split_row(line);
-    if (!in_table) {  // the header
-      in_table = true;
-      header = cells;
-      default_column = type_column = key_column = -1;
-      for (int c = 0; c < static_cast<int>(cells.size()); ++c) {
-        if (cells[c].rfind(column, 0) == 0) default_column = c;
-        if (cells[c] == "type") type_column = c;
-        if (cells[c] == "key") key_column = c;
-      }
-      per_lid = default_column >= 0 && header[default_column] == "default (upper, lower)";
-      continue;
-    }
-    if (line.rfind("|---", 0) == 0 || !section || default_column < 0 || key_column < 0) continue;
-    EXPECT_EQ(cells.size(), header.size()) << file << ":" << number << ": a row of " << cells.size()
-                                           << " cells in a table of " << header.size() << " columns";
-    if (cells.size() != header.size()) continue;
-    const auto keys = backticked(cells[key_column]);
-    const std::string text = cells[default_column];
-    if (text.empty()) continue;
-    const std::string type = type_column >= 0 ? cells[type_column] : "";
-    const std::string prefix = section->empty() ? "" : *section + ".";
+  for (const auto& row : read_doc_tables(file, headings)) {
+    const auto cell = row.cell(column);
+    if (!cell || cell->empty()) continue;
+    const std::string& text = *cell;
+    const bool per_lid = row.column(column) == "default (upper, lower)";
+    const std::string type = row.cell("type").value_or("");
+    const std::string prefix = row.section.empty() ? "" : row.section + ".";
+    const auto& keys = row.keys;
     if (per_lid) {
       const auto parts = comma_parts(text);
-      EXPECT_EQ(parts.size(), 2u) << file << ":" << number;
+      EXPECT_EQ(parts.size(), 2u) << file << ":" << row.line;
       for (const auto& key : keys)
         for (std::size_t k = 0; k < parts.size() && k < 2; ++k)
-          out.push_back({prefix + (k == 0 ? "upper." : "lower.") + key, parts[k], type, number});
+          out.push_back({prefix + (k == 0 ? "upper." : "lower.") + key, parts[k], type, row.line});
     } else if (keys.size() > 1 && comma_parts(text).size() == keys.size()) {
       const auto parts = comma_parts(text);
-      for (std::size_t k = 0; k < keys.size(); ++k) out.push_back({prefix + keys[k], parts[k], type, number});
+      for (std::size_t k = 0; k < keys.size(); ++k) out.push_back({prefix + keys[k], parts[k], type, row.line});
     } else {
-      for (const auto& key : keys) out.push_back({prefix + key, text, type, number});
+      for (const auto& key : keys) out.push_back({prefix + key, text, type, row.line});
     }
   }
   return out;
@@ -371,36 +302,6 @@ const std::map<std::string, Value>& values() {
       {"motion.head.angular_velocity_deg_s", [](const D& d) { return vec(d.motion->head.angular_velocity_deg_s); }},
   };
   return table;
-}
-
-/// A one-triangle OBJ file for the head mesh's defaults.
-fs::path triangle_file() {
-  const fs::path file = fs::temp_directory_path() / ("eyeray_defaults_" + std::to_string(::getpid()) + ".obj");
-  std::ofstream(file) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
-  return file;
-}
-
-/// The smallest scene in which the field is resolved: its section present with every default
-/// (and what the section needs: lids for the face, both eyes for its head, a lens for the sensor).
-Json scene_for(const std::string& path) {
-  Json d = Json::object();
-  auto starts = [&](const std::string& prefix) { return path.rfind(prefix, 0) == 0; };
-  if (starts("face.")) d["eyelids"] = d["face"] = Json::object();
-  if (starts("face.head.")) {
-    d["head"] = {{"eyes", "both"}};
-    d["face"]["head"] = Json::object();
-  }
-  if (starts("head_mesh.")) d["head_mesh"] = {{"file", triangle_file().string()}};
-  if (starts("sensor.")) {
-    d["camera"] = {{"f_number", 2.0}};
-    d["sensor"] = Json::object();
-  }
-  if (starts("head.")) d["head"] = Json::object();
-  if (starts("leds[0].")) d["leds"] = Json::array({Json::object()});
-  if (starts("eyelids.")) d["eyelids"] = Json::object();
-  if (starts("motion.")) d["motion"] = {{"exposure_ms", 4.0}};
-  if (starts("motion.eye.saccade.")) d["motion"]["eye"] = {{"saccade", Json::object()}};
-  return d;
 }
 
 /// Defaults that depend on other fields: the doc's text as written, and per case a scene and

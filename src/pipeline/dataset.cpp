@@ -86,6 +86,14 @@ bool numbers_of(const Json& v, std::vector<double>& out, bool& vector) {
   return true;
 }
 
+/// Every number a spec gives a distribution (a bound, a mean, a sigma, a weight, an offset):
+/// beyond every scene field's range (the widest, a seed's, ends at 2^31 - 1), and small enough
+/// that high - low, mean + 9 sigma, a sum of weights and value + offset stay finite.
+constexpr scene::Range spec_number_range{-1e15, 1e15};
+bool within_spec_range(const std::vector<double>& values) {
+  return std::all_of(values.begin(), values.end(), [](double v) { return spec_number_range.contains(v); });
+}
+
 Json as_json(const std::vector<double>& values, bool vector) {
   if (!vector) return values.front();
   Json a = Json::array();
@@ -147,6 +155,10 @@ Distribution parse_distribution(const Json& value, const std::string& where, sce
     bool va = false, vb = false;
     if (!numbers_of(a, lo, va) || !numbers_of(b, hi, vb) || va != vb || lo.size() != hi.size()) {
       fail(at + " = " + scene::show(arg) + ": " + what + " must be two numbers, or two arrays of numbers of one length");
+      return false;
+    }
+    if (!within_spec_range(lo) || !within_spec_range(hi)) {
+      fail(at + " = " + scene::show(arg) + ": " + what + " must each be in " + spec_number_range.text());
       return false;
     }
     d.vector = va;
@@ -227,6 +239,10 @@ Distribution parse_distribution(const Json& value, const std::string& where, sce
           fail(at + ".weights = " + scene::show(*weights) + ": must be an array of numbers, one per value");
           return d;
         }
+        if (!within_spec_range(w)) {
+          fail(at + ".weights = " + scene::show(*weights) + ": must each be in " + spec_number_range.text());
+          return d;
+        }
         for (const double x : w) {
           if (x < 0.0) {
             fail(at + ".weights = " + scene::show(*weights) + ": must not be negative");
@@ -263,7 +279,10 @@ Distribution parse_distribution(const Json& value, const std::string& where, sce
     d.relative_to = arg.get<std::string>();
     d.offset = value.contains("offset") ? value["offset"] : Json(0.0);
     std::vector<double> o;
-    if (!numbers_of(d.offset, o, d.vector)) fail(where + ".offset = " + scene::show(d.offset) + ": must be a number or an array of numbers");
+    if (!numbers_of(d.offset, o, d.vector))
+      fail(where + ".offset = " + scene::show(d.offset) + ": must be a number or an array of numbers");
+    else if (!within_spec_range(o))
+      fail(where + ".offset = " + scene::show(d.offset) + ": must each be in " + spec_number_range.text());
   }
   return d;
 }

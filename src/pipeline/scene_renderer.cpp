@@ -86,7 +86,7 @@ void share_triangles(const std::vector<scene::Scene*>& scenes, const std::vector
 std::vector<scene::Scene> build_motion_keys(const scene::SceneMotion& motion) {
   const scene::SceneDescription& d = motion.description();
   std::vector<std::string> problems;
-  bool angle_reported = false, camera_reported = false, led_reported = false;
+  bool angle_reported = false, camera_reported = false, led_reported = false, extent_reported = false;
   const int steps = 2048;
   for (int i = 0; i <= steps; ++i) {
     const double t = motion.span_ms() * i / steps;
@@ -100,6 +100,12 @@ std::vector<scene::Scene> build_motion_keys(const scene::SceneMotion& motion) {
         problems.push_back(at + "the eye's Fick angles reach (" + scene::show_number(e.gaze.horizontal_deg) + ", " +
                            scene::show_number(e.gaze.vertical_deg) + ") deg; they must stay inside (-90, 90)");
         angle_reported = true;
+      }
+      // The moving head stays within the world's coordinates, as every position must.
+      if (!extent_reported && !(e.position_mm.cwiseAbs().maxCoeff() <= scene::max_coordinate_mm)) {
+        problems.push_back(at + "the eye's centre reaches " + scene::show_vec3(e.position_mm) +
+                           " mm, beyond [-100000, 100000] mm in a coordinate (motion.head's velocities over the span)");
+        extent_reported = true;
       }
       if (!camera_reported && (d.camera.position_mm - e.position_mm).norm() <= reach) {
         problems.push_back(at + "the eye reaches the camera (camera.position_mm = " + scene::show_vec3(d.camera.position_mm) + ")");

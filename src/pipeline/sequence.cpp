@@ -16,11 +16,16 @@ using scene::Json;
 
 namespace {
 
+/// A track's value: a number, or a non-empty array of numbers, each in `track_value_range`:
+/// beyond every scene field's range (the widest, a seed's, ends at 2^31 - 1), and small enough
+/// that the interpolation between two keys stays finite.
+constexpr scene::Range track_value_range{-1e15, 1e15};
 bool numeric(const Json& v) {
-  if (v.is_number()) return true;
+  auto in_range = [](const Json& x) { return x.is_number() && track_value_range.contains(x.get<double>()); };
+  if (v.is_number()) return in_range(v);
   if (!v.is_array() || v.empty()) return false;
   for (const auto& e : v)
-    if (!e.is_number()) return false;
+    if (!in_range(e)) return false;
   return true;
 }
 
@@ -65,7 +70,8 @@ SequenceSpec parse_sequence(const Json& document, const std::filesystem::path& b
           const auto& key = keys[i];
           const std::string at = where + "[" + std::to_string(i) + "]";
           if (!key.is_array() || key.size() != 2 || !key[0].is_number_integer() || !numeric(key[1])) {
-            problems.add(at + " = " + scene::show(key) + ": must be [frame, value], value a number or an array of numbers");
+            problems.add(at + " = " + scene::show(key) + ": must be [frame, value], value a number or an array of numbers, each in " +
+                         track_value_range.text());
             continue;
           }
           const long long frame = key[0].get<long long>();

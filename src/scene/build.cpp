@@ -263,6 +263,13 @@ Scene build_scene(const SceneDescription& d) {
     const core::Mat3 R = scene.eye.rotation_world_from_head() * d.head_mesh->rotation_world_from_mesh;
     for (auto& p : m.positions)
       p = scene.eye.eyeball_centre_world() + R * (d.head_mesh->unit_mm * (p - d.head_mesh->eye_centre));
+    // Placed, the mesh stays within the world's coordinates, as every position must.
+    for (std::size_t i = 0; i < m.positions.size(); ++i)
+      if (!(m.positions[i].cwiseAbs().maxCoeff() <= max_coordinate_mm))
+        throw core::ValidationError({"head_mesh.unit_mm = " + show_number(d.head_mesh->unit_mm) + ": vertex " +
+                                     std::to_string(i) + " of the mesh, placed, lies at " + show_vec3(m.positions[i]) +
+                                     " mm, beyond [-100000, 100000] mm in a coordinate (a mesh in other units, or "
+                                     "one too large)"});
     for (auto& n : m.normals) n = R * n;
     scene.face.meshes.push_back(std::move(m));
   }

@@ -80,7 +80,7 @@ void check_sensor_against_camera(const sensor::SensorParameters& sensor, const m
                  "(render.depth_of_field = false keeps the image sharp)");
   if (sensor.pixel_pitch_um == 0.0 && !(camera.focal_length_mm > 0.0))
     problems.add("sensor.pixel_pitch_um = 0: the camera's pixel pitch is unknown (intrinsics in pixels); "
-                 "give sensor.pixel_pitch_um in (0, 100]");
+                 "give sensor.pixel_pitch_um in [0.1, 100]");
 }
 
 void check_motion_against_sensor(const std::optional<sensor::SensorParameters>& sensor, Problems& problems) {

@@ -215,7 +215,7 @@ std::optional<std::vector<double>> ObjectReader::optional_numbers(const std::str
 }
 
 std::optional<core::Vec3> ObjectReader::optional_vec3(const std::string& key) {
-  const auto v = optional_numbers(key, 3, Range{-1e5, 1e5});
+  const auto v = optional_numbers(key, 3, Range{-max_coordinate_mm, max_coordinate_mm});
   if (!v) return std::nullopt;
   return core::Vec3((*v)[0], (*v)[1], (*v)[2]);
 }

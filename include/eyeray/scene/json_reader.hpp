@@ -14,6 +14,11 @@ namespace eyeray::scene {
 
 using Json = nlohmann::json;
 
+/// The largest coordinate (mm) of any position in the world: Embree's rays and meshes are
+/// single precision, whose spacing at 1e5 mm is 0.008 mm, still finer than the eye's smallest
+/// features, and far from float's overflow (docs/scene-format.md).
+inline constexpr double max_coordinate_mm = 1e5;
+
 /// An interval of allowed values, printed as e.g. "(0, 50]".
 struct Range {
   double lo;
@@ -73,6 +78,8 @@ class ObjectReader {
                      const std::vector<std::string>& allowed);
   std::optional<std::string> optional_string(const std::string& key);
   bool boolean(const std::string& key, bool fallback);
+  /// A 3-vector (a position, a direction or a target), each component in
+  /// [-max_coordinate_mm, max_coordinate_mm].
   core::Vec3 vec3(const std::string& key, const core::Vec3& fallback);
   std::optional<core::Vec3> optional_vec3(const std::string& key);
   /// A fixed-length array of numbers, each in `range`.

@@ -12,6 +12,9 @@ using core::Vec3;
 
 namespace {
 
+/// fx_px and fy_px, given or derived (px).
+constexpr Range focal_length_px_range{1.0, 1e7};
+
 /// The resolution and the intrinsics by one of the three methods, with the distortion; true when
 /// they were given in pixels (fx_px, fy_px).
 bool parse_intrinsics(ObjectReader& r, SceneDescription& scene) {
@@ -30,13 +33,19 @@ bool parse_intrinsics(ObjectReader& r, SceneDescription& scene) {
   auto& in = cam.intrinsics;
   in.width_px = width;
   in.height_px = height;
-  const auto focal = r.optional_number("focal_length_mm", {0.0, 1e4, true});
-  const auto pitch = r.optional_number("pixel_pitch_um", {0.0, 1e3, true});
+  // Lower bounds that keep the lens and the pixel physical (docs/scene-format.md#camera): the
+  // smallest camera modules have focal lengths of a few tenths of a millimetre, no pixel is
+  // finer than 0.1 um (below the near infrared's wavelength), no sensor narrower than 10 um.
+  const auto focal = r.optional_number("focal_length_mm", {0.1, 1e4});
+  const auto pitch = r.optional_number("pixel_pitch_um", {0.1, 1e3});
   inputs.focal_length_mm = focal.value_or(defaults.camera_inputs.focal_length_mm);
   inputs.pixel_pitch_um = pitch.value_or(defaults.camera_inputs.pixel_pitch_um);
-  const auto sensor = r.optional_numbers("sensor_size_mm", 2, {0.0, 1e3, true});
-  const auto fx = r.optional_number("fx_px", {0.0, 1e7, true});
-  const auto fy = r.optional_number("fy_px", {0.0, 1e7, true});
+  const auto sensor = r.optional_numbers("sensor_size_mm", 2, {0.01, 1e3});
+  // At least 1 px (a pixel spanning at most 45 deg): the normalised image coordinates
+  // (u - cx) / fx stay below 1e6 and the rays finite and normalisable (a denormal fx made them
+  // infinite, and Embree refused them).
+  const auto fx = r.optional_number("fx_px", focal_length_px_range);
+  const auto fy = r.optional_number("fy_px", focal_length_px_range);
   const auto cx = r.optional_number("cx_px", {-1e6, 1e6});
   const auto cy = r.optional_number("cy_px", {-1e6, 1e6});
   const bool direct = r.has("fx_px") || r.has("fy_px");
@@ -64,12 +73,14 @@ bool parse_intrinsics(ObjectReader& r, SceneDescription& scene) {
       in.fx_px = in.fy_px = f_mm / pitch_mm;
     }
   }
-  // However they were derived, the focal lengths must be usable numbers.
-  for (const auto& [name, value] : {std::pair{"fx_px", in.fx_px}, std::pair{"fy_px", in.fy_px}}) {
-    if (!(value > 0.0 && value <= 1e7)) {
-      r.problems().add(r.path_of(name) + " = " + num(value) +
-                       " (derived from focal_length_mm and pixel_pitch_um or sensor_size_mm): must be in "
-                       "(0, 1e7] px");
+  // However they were derived, the focal lengths must be in the range of fx_px.
+  if (!direct) {
+    for (const auto& [name, value] : {std::pair{"fx_px", in.fx_px}, std::pair{"fy_px", in.fy_px}}) {
+      if (!focal_length_px_range.contains(value)) {
+        r.problems().add(r.path_of(name) + " = " + num(value) +
+                         " (derived from focal_length_mm and pixel_pitch_um or sensor_size_mm): must be in "
+                         "[1, 1e7] px");
+      }
     }
   }
   in.cx_px = cx.value_or(0.5 * (width - 1));
@@ -119,7 +130,8 @@ void parse_lens(ObjectReader& r, bool direct, SceneDescription& scene) {
                      ": depth of field needs the physical focal length (the aperture is f / N); "
                      "give focal_length_mm with pixel_pitch_um or sensor_size_mm instead of fx_px");
   }
-  const auto focus = r.optional_number("focus_distance_mm", {0.0, 1e7, true});
+  // The automatic focus distance's floor, 1 um, is the given one's too.
+  const auto focus = r.optional_number("focus_distance_mm", {1e-3, 1e7});
   scene.focus_distance_auto = !focus.has_value();
   cam.focus_distance_mm = focus.value_or(0.0);
 

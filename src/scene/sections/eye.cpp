@@ -26,9 +26,11 @@ model::EyeParameters parse_eye(ObjectReader r, std::string& preset_name) {
   eye.position_mm = r.vec3("position_mm", defaults.position_mm);
   g.eyeball_radius_mm = r.number("eyeball_radius_mm", g.eyeball_radius_mm, {5.0, 20.0});
   g.cornea_radius_mm = r.number("cornea_radius_mm", g.cornea_radius_mm, {4.0, 15.0});
-  g.cornea_centre_offset_mm =
-      r.number("cornea_centre_offset_mm", g.cornea_centre_offset_mm, {0.0, 15.0, true});
-  g.iris_depth_mm = r.number("iris_depth_mm", g.iris_depth_mm, {0.0, 10.0, true});
+  // Lower bounds of a real eye, well below every model's (offset 4.35-5.6 mm, anterior
+  // chamber 2.5-4 mm): an offset near 0 puts the two spheres on one centre, their limbus an
+  // ill-conditioned near-tangent circle.
+  g.cornea_centre_offset_mm = r.number("cornea_centre_offset_mm", g.cornea_centre_offset_mm, {1.0, 15.0});
+  g.iris_depth_mm = r.number("iris_depth_mm", g.iris_depth_mm, {0.5, 10.0});
   g.iris_radius_mm = r.number("iris_radius_mm", g.iris_radius_mm, {1.0, 10.0});
   g.pupil_radius_mm = r.number("pupil_radius_mm", g.pupil_radius_mm, {0.05, 10.0});
   g.cornea_refractive_index =

@@ -7,9 +7,12 @@ namespace eyeray::scene::sections {
 model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters& eye, SceneDescription& scene) {
   model::EyelidParameters p;
   scene.eyelashes = parse_eyelashes(r.object("eyelashes"));
-  p.gap_mm = r.number("gap_mm", p.gap_mm, {0.0, 3.0, true});
+  // The gap at least 0.05 mm, four times the lid mesh's chord sagitta (some 0.012 mm for its
+  // 96 x 32 grid on a 23 mm shell), so that no triangle cuts into the eye; the fissure
+  // at least 10 mm (a newborn's is some 18 mm), the lid at least 0.2 mm thick.
+  p.gap_mm = r.number("gap_mm", p.gap_mm, {0.05, 3.0});
   const double shell = eye.geometry.eyeball_radius_mm + p.gap_mm;
-  p.fissure_width_mm = r.number("fissure_width_mm", p.fissure_width_mm, {0.0, 2.0 * shell, true, true});
+  p.fissure_width_mm = r.number("fissure_width_mm", p.fissure_width_mm, {10.0, 2.0 * shell, false, true});
   p.canthal_tilt_deg = r.number("canthal_tilt_deg", p.canthal_tilt_deg, {-20.0, 20.0});
   p.upper_height_mm = r.number("upper_height_mm", p.upper_height_mm, {0.0, 12.0});
   p.lower_height_mm = r.number("lower_height_mm", p.lower_height_mm, {0.0, 12.0});
@@ -25,7 +28,7 @@ model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters
   }
   p.upper_gaze_gain = r.number("upper_gaze_gain", p.upper_gaze_gain, {0.0, 1.5});
   p.lower_gaze_gain = r.number("lower_gaze_gain", p.lower_gaze_gain, {0.0, 1.5});
-  p.thickness_mm = r.number("thickness_mm", p.thickness_mm, {0.0, 5.0, true});
+  p.thickness_mm = r.number("thickness_mm", p.thickness_mm, {0.2, 5.0});
   p.extent_deg = r.number("extent_deg", p.extent_deg, {30.0, 89.0});
   r.finish();
   return p;

@@ -8,7 +8,7 @@ namespace eyeray::scene::sections {
 std::optional<HeadMeshDescription> parse_head_mesh(ObjectReader r, const std::filesystem::path& base_directory) {
   HeadMeshDescription h;
   const auto file = r.optional_string("file");
-  h.unit_mm = r.number("unit_mm", h.unit_mm, {0.0, 1e6, true});
+  h.unit_mm = r.number("unit_mm", h.unit_mm, {1e-3, 1e6});  // from micrometres to kilometres
   h.eye_centre = r.vec3("eye_centre", h.eye_centre);
   const auto angles = r.optional_numbers("rotation_deg", 3, {-360.0, 360.0});
   if (angles) h.rotation_world_from_mesh = rotation_zyx_deg({(*angles)[0], (*angles)[1], (*angles)[2]});

@@ -16,7 +16,9 @@ model::LedParameters parse_led(ObjectReader r, const model::CameraParameters& ca
   const auto direction = r.optional_vec3("aim_direction");
   const auto target = r.optional_vec3("aim_target_mm");
   led.viewing_angle_deg = r.number("viewing_angle_deg", defaults.viewing_angle_deg, {0.5, 179.0});
-  led.radius_mm = r.number("radius_mm", defaults.radius_mm, {0.0, 50.0, true});
+  // At least 10 um (a die is some 0.2 mm across): the emitter's radiance I / (pi r^2) stays
+  // below 3.2e9 mW/(sr mm^2) for every allowed intensity, finite in the float images.
+  led.radius_mm = r.number("radius_mm", defaults.radius_mm, {0.01, 50.0});
   led.radiant_intensity_mw_sr = r.number("radiant_intensity_mw_sr", defaults.radiant_intensity_mw_sr, {0.0, 1e6});
   led.wavelength_nm = r.number("wavelength_nm", defaults.wavelength_nm, {700.0, 1100.0});
   if (direction && target) {

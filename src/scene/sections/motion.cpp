@@ -17,16 +17,17 @@ MotionDescription parse_motion(ObjectReader r, const std::optional<sensor::Senso
                        ": with a sensor the exposure is sensor.exposure_ms; leave it out here");
     m.exposure_ms = sensor->exposure_ms;
   } else if (!r.has("exposure_ms")) {
-    r.problems().add(r.path_of("exposure_ms") + ": required without a sensor (a number in (0, 10000] ms)");
+    r.problems().add(r.path_of("exposure_ms") + ": required without a sensor (a number in [0.001, 10000] ms)");
   } else {
-    m.exposure_ms = r.number("exposure_ms", defaults.exposure_ms, {0.0, 1e4, true});
+    m.exposure_ms = r.number("exposure_ms", defaults.exposure_ms, {1e-3, 1e4});
   }
   m.face_keys = r.integer("face_keys", m.face_keys, 0, 64, "an integer, 0 (automatic) or in [2, 64]");
   if (m.face_keys == 1) r.problems().add(r.path_of("face_keys") + " = 1: must be 0 (automatic) or in [2, 64]");
   if (r.has("rolling_shutter")) {
     ObjectReader rs = r.object("rolling_shutter");
-    m.row_time_us = rs.number("row_time_us", defaults.row_time_us, {0.0, 1e4, true});
-    if (!rs.has("row_time_us")) rs.problems().add(rs.path_of("row_time_us") + ": required (a number in (0, 10000] us)");
+    // From 0.1 us, ten times below the fastest sensors' line times.
+    m.row_time_us = rs.number("row_time_us", defaults.row_time_us, {0.1, 1e4});
+    if (!rs.has("row_time_us")) rs.problems().add(rs.path_of("row_time_us") + ": required (a number in [0.1, 10000] us)");
     rs.finish();
   }
   {
@@ -36,11 +37,13 @@ MotionDescription parse_motion(ObjectReader r, const std::optional<sensor::Senso
     if (e.has("saccade")) {
       ObjectReader sc = e.object("saccade");
       model::SaccadeParameters p;
-      p.amplitude_deg = sc.number("amplitude_deg", p.amplitude_deg, {0.0, 90.0, true});
+      // Down to microsaccades (some 0.1 deg), over at least 1 ms (the main sequence gives 21 ms
+      // and more): the profile's peak velocity stays finite and meaningful.
+      p.amplitude_deg = sc.number("amplitude_deg", p.amplitude_deg, {0.01, 90.0});
       p.direction_deg = sc.number("direction_deg", p.direction_deg, {-360.0, 360.0});
       p.onset_ms = sc.number("onset_ms", p.onset_ms, {-1e4, 1e4});
       // Absent: 0, the main sequence's duration (model::SaccadeParameters::resolved_duration_ms).
-      p.duration_ms = sc.number("duration_ms", p.duration_ms, {0.0, 1000.0, true});
+      p.duration_ms = sc.number("duration_ms", p.duration_ms, {1.0, 1000.0});
       sc.finish();
       m.eye.saccade = p;
     }

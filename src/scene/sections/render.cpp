@@ -19,7 +19,9 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   rs.depth_of_field = r.boolean("depth_of_field", defaults.render.depth_of_field);
   rs.background_radiance = r.number("background_radiance", defaults.render.background_radiance, {0.0, 1e6});
   rs.coverage_samples_per_axis = r.integer("coverage_samples_per_axis", defaults.render.coverage_samples_per_axis, 1, 64);
-  scene.white_radiance = r.optional_number("white_radiance", {0.0, 1e9, true});
+  // At least 1e-12 mW/(sr mm^2): the PNGs' scale 1 / white stays far inside double's range
+  // for every float radiance.
+  scene.white_radiance = r.optional_number("white_radiance", {1e-12, 1e9});
 
   ObjectReader m = r.object("materials");
   render::MaterialParameters& mp = scene.materials;

@@ -4,33 +4,47 @@
 
 namespace eyeray::scene::sections {
 
+namespace {
+constexpr Range exposure_range_ms{1e-3, 1e5};
+}  // namespace
+
 sensor::SensorParameters parse_sensor(ObjectReader r) {
   const auto names = sensor::sensor_preset_names();
   const std::string preset = r.choice("preset", sensor::SensorParameters{}.preset, names);
   sensor::SensorParameters p = sensor::sensor_preset(preset).value_or(sensor::SensorParameters{});
-  p.exposure_ms = r.number("exposure_ms", p.exposure_ms, {0.0, 1e5, true});
+  // Exposures from 1 us (the shortest of global-shutter sensors) up.
+  p.exposure_ms = r.number("exposure_ms", p.exposure_ms, exposure_range_ms);
   p.adc_bits = r.integer("adc_bits", p.adc_bits, 8, 16);  // first: auto-exposure's default target is a quarter of its range
   if (r.has("auto_exposure")) {
     ObjectReader a = r.object("auto_exposure");
-    p.auto_exposure_target_dn = a.number("target_dn", 0.25 * ((1 << p.adc_bits) - 1), {0.0, 65535.0, true});
-    p.auto_exposure_min_ms = a.number("min_ms", p.auto_exposure_min_ms, {0.0, 1e5, true});
-    p.auto_exposure_max_ms = a.number("max_ms", p.auto_exposure_max_ms, {0.0, 1e5, true});
+    p.auto_exposure_target_dn = a.number("target_dn", 0.25 * ((1 << p.adc_bits) - 1), {1.0, 65535.0});
+    p.auto_exposure_min_ms = a.number("min_ms", p.auto_exposure_min_ms, exposure_range_ms);
+    p.auto_exposure_max_ms = a.number("max_ms", p.auto_exposure_max_ms, exposure_range_ms);
     if (!(p.auto_exposure_min_ms < p.auto_exposure_max_ms))
       a.problems().add(a.path_of("min_ms") + " = " + show_number(p.auto_exposure_min_ms) + ": must be below max_ms (" +
                        show_number(p.auto_exposure_max_ms) + ")");
     a.finish();
   }
   p.wavelength_nm = r.number("wavelength_nm", p.wavelength_nm, {380.0, 1100.0});
-  p.quantum_efficiency = r.number("quantum_efficiency", p.quantum_efficiency, {0.0, 1.0, true});
-  p.lens_transmittance = r.number("lens_transmittance", p.lens_transmittance, {0.0, 1.0, true});
-  p.pixel_pitch_um = r.number("pixel_pitch_um", p.pixel_pitch_um, {0.0, 100.0});
+  // Efficiencies of real parts (a sensor's QE in the near infrared, a lens's transmittance)
+  // are percents, not fractions of a percent.
+  p.quantum_efficiency = r.number("quantum_efficiency", p.quantum_efficiency, {1e-3, 1.0});
+  p.lens_transmittance = r.number("lens_transmittance", p.lens_transmittance, {0.01, 1.0});
+  // 0: the camera's pitch; else at least 0.1 um, as camera.pixel_pitch_um.
+  if (const Json* pitch = r.get("pixel_pitch_um")) {
+    const bool ok = pitch->is_number() && (pitch->get<double>() == 0.0 ||
+                                           (pitch->get<double>() >= 0.1 && pitch->get<double>() <= 100.0));
+    if (ok) p.pixel_pitch_um = pitch->get<double>();
+    else r.problems().add(r.path_of("pixel_pitch_um") + " = " + show(*pitch) + ": must be 0 (the camera's) or in [0.1, 100]");
+  }
   p.dark_current_e_per_s = r.number("dark_current_e_per_s", p.dark_current_e_per_s, {0.0, 1e7});
   p.read_noise_e = r.number("read_noise_e", p.read_noise_e, {0.0, 1e4});
   p.dsnu_e = r.number("dsnu_e", p.dsnu_e, {0.0, 1e4});
   p.prnu = r.number("prnu", p.prnu, {0.0, 0.5});
   p.row_noise_e = r.number("row_noise_e", p.row_noise_e, {0.0, 1e4});
   p.full_well_e = r.number("full_well_e", p.full_well_e, {1.0, 1e8});
-  p.gain_dn_per_e = r.number("gain_dn_per_e", p.gain_dn_per_e, {0.0, 1e3, true});
+  // At least 1e-4 DN/e-: the largest full well (1e8 e-) still spans 1e4 DN.
+  p.gain_dn_per_e = r.number("gain_dn_per_e", p.gain_dn_per_e, {1e-4, 1e3});
   p.black_level_dn = r.number("black_level_dn", p.black_level_dn, {0.0, static_cast<double>((1 << p.adc_bits) - 2)});
   p.vignetting = r.boolean("vignetting", p.vignetting);
   p.camera_seed = static_cast<std::uint64_t>(r.integer("camera_seed", static_cast<int>(p.camera_seed), 0, 2147483647));
