@@ -82,7 +82,7 @@ std::vector<std::uint8_t> draw_overlay(std::span<const std::uint16_t> gray8, int
     c.rgb[3 * i] = c.rgb[3 * i + 1] = c.rgb[3 * i + 2] = static_cast<std::uint8_t>(gray8[i]);
   draw_truth(c, truth);
   if (second) draw_truth(c, *second);
-  return c.rgb;
+  return std::move(c.rgb);
 }
 
 SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
@@ -167,36 +167,42 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   if (renderer.motion()) still_tracer.emplace(scene::scene_eyes(truth_scene), truth_scene.leds, truth_scene.face);
   const render::RayTracer& tracer = still_tracer ? *still_tracer : renderer.tracer();
 
+  // Each image's buffers live only while its files are written, so that the peak memory is
+  // the radiance and one image's.
   const auto t_aux = Clock::now();
   io::write_exr(add("radiance.exr"), width, height, {{"Y", radiance}});
-  const auto dn8 = quantise(radiance, scene.white_radiance, 8);
-  io::write_png_gray(add("image.png"), width, height, 8, dn8);
+  {
+    const auto dn8 = quantise(radiance, scene.white_radiance, 8);
+    io::write_png_gray(add("image.png"), width, height, 8, dn8);
+    io::write_png_rgb(add("overlay.png"), width, height,
+                      draw_overlay(dn8, width, height, truth, second_truth ? &*second_truth : nullptr));
+  }
   io::write_png_gray(add("image16.png"), width, height, 16, quantise(radiance, scene.white_radiance, 16));
   std::optional<SensorFrameReport> sensor_frame;
   if (description.sensor)
     sensor_frame = write_sensor_frame(*description.sensor, scene.camera, radiance, scene.render.image_index, add("sensor.png"));
 
-  const render::CoverageImage coverage =
-      render::render_coverage(truth_scene.camera, tracer, scene.eye.geometry().cornea_refractive_index, {},
-                              scene.render.coverage_samples_per_axis);
-  std::vector<std::uint16_t> labels(coverage.label.begin(), coverage.label.end());
-  io::write_png_gray(add("labels.png"), width, height, 8, labels);
-  std::vector<std::uint16_t> eye_ids(coverage.eye.begin(), coverage.eye.end());
-  io::write_png_gray(add("eyes.png"), width, height, 8, eye_ids);
-  std::vector<io::ExrPlane> planes;
-  std::vector<std::string> names;
-  for (int l = 0; l < render::label_count; ++l)
-    names.push_back(std::string("coverage.") + render::label_name(static_cast<render::Label>(l)));
-  for (int l = 0; l < render::label_count; ++l) planes.push_back({names[l], coverage.coverage[l]});
-  planes.push_back({"coverage.glint", coverage.glint});
-  io::write_exr(add("coverage.exr"), width, height, planes);
-
-  const render::GeometryImages geometry = render::render_geometry(scene.camera, tracer);
-  io::write_exr(add("depth.exr"), width, height, {{"Z", geometry.depth_mm}});
-  io::write_exr(add("normals.exr"), width, height,
-                {{"N.X", geometry.normal_x}, {"N.Y", geometry.normal_y}, {"N.Z", geometry.normal_z}});
-
-  io::write_png_rgb(add("overlay.png"), width, height, draw_overlay(dn8, width, height, truth, second_truth ? &*second_truth : nullptr));
+  {
+    const render::CoverageImage coverage =
+        render::render_coverage(truth_scene.camera, tracer, scene.eye.geometry().cornea_refractive_index, {},
+                                scene.render.coverage_samples_per_axis);
+    io::write_png_gray(add("labels.png"), width, height, 8,
+                       std::vector<std::uint16_t>(coverage.label.begin(), coverage.label.end()));
+    io::write_png_gray(add("eyes.png"), width, height, 8, std::vector<std::uint16_t>(coverage.eye.begin(), coverage.eye.end()));
+    std::vector<io::ExrPlane> planes;
+    std::vector<std::string> names;
+    for (int l = 0; l < render::label_count; ++l)
+      names.push_back(std::string("coverage.") + render::label_name(static_cast<render::Label>(l)));
+    for (int l = 0; l < render::label_count; ++l) planes.push_back({names[l], coverage.coverage[l]});
+    planes.push_back({"coverage.glint", coverage.glint});
+    io::write_exr(add("coverage.exr"), width, height, planes);
+  }
+  {
+    const render::GeometryImages geometry = render::render_geometry(scene.camera, tracer);
+    io::write_exr(add("depth.exr"), width, height, {{"Z", geometry.depth_mm}});
+    io::write_exr(add("normals.exr"), width, height,
+                  {{"N.X", geometry.normal_x}, {"N.Y", geometry.normal_y}, {"N.Z", geometry.normal_z}});
+  }
   report.auxiliary_seconds = seconds_since(t_aux);
   report.total_seconds = seconds_since(t0);
 
