@@ -100,7 +100,7 @@ eyeray_module(exchange
   DEPENDS scene)
 eyeray_module(pipeline
   SOURCES src/pipeline/render_job.cpp src/pipeline/scene_renderer.cpp src/pipeline/dataset.cpp
-          src/pipeline/sequence.cpp
+          src/pipeline/sequence.cpp src/pipeline/render_memory.cpp
   DEPENDS exchange)
 
 # The whole library, for the front ends, the tests and the benchmarks: every module, and the

@@ -22,6 +22,7 @@
 #include "eyeray/io/exr.hpp"
 #include "eyeray/pipeline/dataset.hpp"
 #include "eyeray/pipeline/render_job.hpp"
+#include "eyeray/pipeline/render_memory.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/pipeline/sequence.hpp"
 #include "eyeray/scene/scene.hpp"
@@ -139,9 +140,19 @@ void add_validate(CLI::App& app, SceneArgs& args, CLI::App*& cmd) {
 
 int run_validate(const SceneArgs& args) {
   const auto description = scene::load_scene_file(args.file, args.overrides);
-  scene::build_scene(description);
+  const auto built = scene::build_scene(description);
   pipeline::validate_motion(description);  // every key of a motion, and its whole span
   std::cout << args.file << ": valid\n";
+  // What `eyeray render` would need of this machine (it refuses a render that cannot fit).
+  const auto outputs = pipeline::RenderOutputs::render_job(description.sensor.has_value());
+  const auto estimate = pipeline::estimate_render_memory(description, built, outputs);
+  const auto available = pipeline::available_memory();
+  std::printf("render memory: about %s (%.1f bytes per pixel for %d x %d pixels at its peak, writing %s, and %s for "
+              "the scene); %s available (%s)%s\n",
+              pipeline::show_bytes(estimate.total_bytes()).c_str(), estimate.bytes_per_pixel, estimate.width_px,
+              estimate.height_px, estimate.peak_phase.c_str(), pipeline::show_bytes(estimate.scene_bytes).c_str(),
+              pipeline::show_bytes(available.bytes).c_str(), available.source.c_str(),
+              estimate.total_bytes() > available.bytes ? ": too large to render here" : "");
   return 0;
 }
 

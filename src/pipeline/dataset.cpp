@@ -739,21 +739,35 @@ Json ellipse_summary(const std::optional<truth::EllipseFit>& fit) {
   return {{"centre_px", {e.centre.x(), e.centre.y()}}, {"semi_axes_px", {e.semi_major, e.semi_minor}}, {"angle_deg", e.angle_deg}};
 }
 
-/// Renders sample `index` and writes its files, then its record.
-void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& dir, std::uint64_t index) {
-  const Json values = evaluate(spec, base, index);
-  const std::string name = index_name(index, spec.count);
-  scene::SceneDescription d;
+/// Sample `index`'s scene, parsed (a problem names the sample).
+scene::SceneDescription sample_description(const DatasetSpec& spec, const Json& base, std::uint64_t index) {
   try {
-    d = scene::parse_scene(apply_values(base, values), scene_directory(spec));
+    scene::SceneDescription d = scene::parse_scene(apply_values(base, evaluate(spec, base, index)), scene_directory(spec));
+    d.render.image_index = index;
+    return d;
   } catch (const core::ValidationError& e) {
     throw core::ValidationError(prefixed("sample " + std::to_string(index) + ": ", e));
   }
-  d.render.image_index = index;
+}
+
+/// Refuses a sample whose render would not fit `available` (check_render_memory).
+void check_sample_memory(const DatasetSpec& spec, const scene::SceneDescription& d, const scene::Scene& built,
+                         const AvailableMemory& available) {
+  const RenderOutputs outputs = RenderOutputs::dataset(spec.files);
+  check_render_memory(estimate_render_memory(d, built, outputs), outputs, available);
+}
+
+/// Renders sample `index` and writes its files, then its record.
+void render_sample(const DatasetSpec& spec, const Json& base, const fs::path& dir, std::uint64_t index,
+                   const AvailableMemory& available) {
+  const Json values = evaluate(spec, base, index);
+  const std::string name = index_name(index, spec.count);
+  const scene::SceneDescription d = sample_description(spec, base, index);
   std::optional<scene::Scene> built;
   std::optional<SceneRenderer> renderer;
   try {
     built.emplace(scene::build_scene(d));
+    check_sample_memory(spec, d, *built, available);
     renderer.emplace(d, *built);
   } catch (const core::ValidationError& e) {
     throw core::ValidationError(prefixed("sample " + std::to_string(index) + ": ", e));
@@ -923,6 +937,16 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
   const auto t0 = std::chrono::steady_clock::now();
   const Json base = scene::read_json_file(spec.scene_file);
   const fs::path& dir = options.output_directory;
+  const AvailableMemory available = options.available_memory.value_or(available_memory());
+  if (options.shard.index < spec.count) {
+    // The shard's first sample fits, before anything is written.
+    const scene::SceneDescription first = sample_description(spec, base, options.shard.index);
+    try {
+      check_sample_memory(spec, first, scene::build_scene(first), available);
+    } catch (const core::ValidationError& e) {
+      throw core::ValidationError(prefixed("sample " + std::to_string(options.shard.index) + ": ", e));
+    }
+  }
   claim_directory(dir, identity_of(spec, base));
   DatasetReport report;
   // The shard's samples, complete ones counted (a first pass, so that nothing is held per
@@ -951,7 +975,7 @@ DatasetReport run_dataset(const DatasetSpec& spec, const DatasetOptions& options
     }
     const std::string name = index_name(i, spec.count);
     remove_leftovers(dir, spec.files, name);  // and a record whose files are not all there
-    render_sample(spec, base, dir, i);
+    render_sample(spec, base, dir, i, available);
     locks->unlock(i);
     ++report.rendered;
     progress.done = report.rendered;

@@ -135,6 +135,9 @@ nlohmann::json sensor_json(const sensor::SensorParameters& p, const SensorFrameR
 RenderJobReport run_render_job(const scene::SceneDescription& description, const scene::Scene& scene,
                                const RenderJobOptions& options) {
   const auto t0 = Clock::now();
+  const RenderOutputs outputs = RenderOutputs::render_job(description.sensor.has_value());
+  check_render_memory(estimate_render_memory(description, scene, outputs), outputs,
+                      options.available_memory.value_or(available_memory()));
   RenderJobReport report;
   const auto& dir = options.output_directory;
   std::filesystem::create_directories(dir);
@@ -168,7 +171,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
   const render::RayTracer& tracer = still_tracer ? *still_tracer : renderer.tracer();
 
   // Each image's buffers live only while its files are written, so that the peak memory is
-  // the radiance and one image's.
+  // the radiance and one image's (render_memory.cpp estimates it from this order).
   const auto t_aux = Clock::now();
   io::write_exr(add("radiance.exr"), width, height, {{"Y", radiance}});
   {

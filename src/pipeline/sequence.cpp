@@ -132,6 +132,7 @@ void run_sequence(const SequenceSpec& spec, const SequenceOptions& options) {
   const Json base = scene::read_json_file(spec.scene_file);
   const auto base_directory = spec.scene_file.parent_path().empty() ? std::filesystem::path(".") : spec.scene_file.parent_path();
   // Every frame's scene first, so that a bad track value stops the run before any output.
+  const AvailableMemory available = options.available_memory.value_or(available_memory());
   std::vector<scene::SceneDescription> descriptions;
   Json listing = Json::array();
   for (int k = 0; k < spec.frames; ++k) {
@@ -146,8 +147,12 @@ void run_sequence(const SequenceSpec& spec, const SequenceOptions& options) {
       auto d = scene::parse_scene(document, base_directory);
       d.render.image_index = static_cast<std::uint64_t>(k);
       if (options.samples_per_pixel) d.render.samples_per_pixel = *options.samples_per_pixel;
-      scene::build_scene(d);  // the build's own checks (gaze target, lids, skin)
-      validate_motion(d);     // and a motion's, over its whole span
+      const scene::Scene built = scene::build_scene(d);  // the build's own checks (gaze target, lids, skin)
+      validate_motion(d);                                 // and a motion's, over its whole span
+      // Every frame's description is held until the frames are rendered.
+      const RenderOutputs outputs = RenderOutputs::render_job(d.sensor.has_value());
+      check_render_memory(estimate_render_memory(d, built, outputs, static_cast<std::size_t>(spec.frames)), outputs,
+                          available);
       descriptions.push_back(std::move(d));
     } catch (const core::ValidationError& e) {
       std::vector<std::string> messages;
@@ -164,6 +169,7 @@ void run_sequence(const SequenceSpec& spec, const SequenceOptions& options) {
     job.output_directory = options.output_directory / frame_name(k);
     job.scene_file = spec.scene_file.string();
     job.threads = options.threads;
+    job.available_memory = available;
     run_render_job(descriptions[k], scene::build_scene(descriptions[k]), job);
   }
   if (options.progress) options.progress(spec.frames, spec.frames);

@@ -9,9 +9,11 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "eyeray/pipeline/render_memory.hpp"
 #include "eyeray/scene/json_reader.hpp"
 
 namespace eyeray::pipeline {
@@ -71,6 +73,10 @@ struct DatasetOptions {
   std::filesystem::path output_directory;
   Shard shard;
   std::function<void(const DatasetProgress&)> progress;
+  /// The memory a sample's render may use; absent: the machine's (available_memory()). The
+  /// shard's first sample is checked before the directory is claimed, every sample before it
+  /// renders.
+  std::optional<AvailableMemory> available_memory;
 };
 
 struct DatasetReport {

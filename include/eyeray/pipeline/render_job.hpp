@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eyeray/io/atomic_file.hpp"
+#include "eyeray/pipeline/render_memory.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "eyeray/truth/ground_truth.hpp"
 
@@ -24,6 +26,9 @@ struct RenderJobOptions {
   int threads = 0;         ///< recorded in render.json (the caller sets up the thread pool)
   /// Called with (rows done, rows total) while the radiance image renders.
   std::function<void(int, int)> progress;
+  /// The memory the render may use; absent: the machine's (available_memory()). A render
+  /// whose estimate exceeds it is refused before anything is allocated or written.
+  std::optional<AvailableMemory> available_memory;
 };
 
 struct RenderJobReport {
@@ -31,6 +36,8 @@ struct RenderJobReport {
   std::vector<std::filesystem::path> files;
 };
 
+/// Refuses (core::ValidationError) a render that does not fit options.available_memory
+/// (check_render_memory), then renders and writes every file.
 RenderJobReport run_render_job(const scene::SceneDescription& description, const scene::Scene& scene,
                                const RenderJobOptions& options);
 

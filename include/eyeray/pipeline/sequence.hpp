@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "eyeray/pipeline/render_memory.hpp"
 #include "eyeray/scene/json_reader.hpp"
 
 namespace eyeray::pipeline {
@@ -41,6 +42,9 @@ struct SequenceOptions {
   int threads = 0;                 ///< recorded (the caller sets up the thread pool)
   std::optional<int> samples_per_pixel;
   std::function<void(int frame, int frames)> progress;
+  /// The memory the render may use; absent: the machine's (available_memory()). Every frame
+  /// whose estimate exceeds it is refused with the rest of the validation.
+  std::optional<AvailableMemory> available_memory;
 };
 
 /// Renders every frame (each scene validated first, before anything is written).
