@@ -117,6 +117,7 @@ target_link_libraries(eyeray_cli PRIVATE eyeray CLI11::CLI11)
 if(EYERAY_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  add_subdirectory(fuzz)  # the fuzz targets' corpus replay
 endif()
 if(EYERAY_BUILD_BENCHMARKS)
   add_subdirectory(bench)
