@@ -13,6 +13,7 @@ packages=(
   parallel
   slurm-wlm munge
   python3 python3-dev python3-numpy python3-pytest pybind11-dev
+  clang libclang-rt-14-dev  # the sanitizer and fuzz build (scripts/sanitize.sh)
 )
 missing=()
 for p in "${packages[@]}"; do
