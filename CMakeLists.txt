@@ -12,6 +12,8 @@ endif()
 option(EYERAY_BUILD_TESTS "Build the tests" ON)
 option(EYERAY_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(EYERAY_BUILD_PYTHON "Build the Python library (import eyeray; pybind11, Debian's python3)" ON)
+option(EYERAY_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer, -O1 -g (docs/fuzzing.md)" OFF)
+option(EYERAY_FUZZ "Build the libFuzzer targets of fuzz/ (clang), the libraries instrumented for them (docs/fuzzing.md)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -23,6 +25,24 @@ find_package(OpenEXR 3 REQUIRED)
 find_package(assimp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# The sanitizer build (scripts/sanitize.sh, build-sanitize/): every target of this tree, the
+# libraries, tests and fuzz targets; outside libraries (Embree, TBB, assimp, ...) are not
+# instrumented. -O1 after the build type's flags, so that it wins.
+if(EYERAY_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# libFuzzer's coverage instrumentation on everything; only the fuzz programs link libFuzzer
+# itself (-fsanitize=fuzzer, fuzz/CMakeLists.txt), the others the sanitizers' no-op hooks.
+if(EYERAY_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "EYERAY_FUZZ needs clang for libFuzzer: -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(NOT EYERAY_SANITIZE)
+    message(FATAL_ERROR "EYERAY_FUZZ needs EYERAY_SANITIZE=ON (the sanitizers' runtime serves the coverage hooks)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 add_compile_definitions(EYERAY_VERSION="${PROJECT_VERSION}")
 
 # ---- the library: one target per module ---------------------------------------------------
@@ -117,7 +137,10 @@ target_link_libraries(eyeray_cli PRIVATE eyeray CLI11::CLI11)
 if(EYERAY_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
-  add_subdirectory(fuzz)  # the fuzz targets' corpus replay
+endif()
+# The fuzz targets' corpus replay (a test) and, with EYERAY_FUZZ, the fuzz programs.
+if(EYERAY_BUILD_TESTS OR EYERAY_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(EYERAY_BUILD_BENCHMARKS)
   add_subdirectory(bench)
