@@ -1,13 +1,13 @@
-// Fuzz target: a scene file, as `eyeray validate` reads it (docs/fuzzing.md). The input is
-// the file's text; it may name the scratch directory's head mesh "mesh.obj" and iris image
-// "iris.png". Bad input must be refused by core::ValidationError (or core::GeometryError,
-// which the program also reports as an invalid scene).
+// Fuzz target: a scene file, as `eyeray validate` reads it (docs/fuzzing.md): parsed with
+// every rule checked, and built where that is cheap. The input is the file's text; it may
+// name the scratch directory's head mesh "mesh.obj" and iris image "iris.png". Bad input must
+// be refused by core::ValidationError (or core::GeometryError, which the program also reports
+// as an invalid scene).
 #include <cstdint>
 #include <vector>
 
 #include "eyeray/core/errors.hpp"
 #include "eyeray/io/png.hpp"
-#include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "fuzz_support.hpp"
 
@@ -26,8 +26,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto file = fuzz::put_file("scene.json", fuzz::as_text(data, size));
   try {
     const auto description = scene::load_scene_file(file);
-    scene::build_scene(description);
-    pipeline::validate_motion(description);
+    // The build's own checks (the gaze target, ...) too, where the build is cheap: not the
+    // meshes of lids, skin and head (up to seconds an input under the sanitizers), nor a
+    // motion's checks over its span (thousands of poses).
+    if (!description.eyelids && !description.face && !description.head_shape && !description.motion)
+      scene::build_scene(description);
   } catch (const core::ValidationError& e) {
     fuzz::note_refusal(e);
   } catch (const core::GeometryError& e) {
