@@ -184,9 +184,9 @@ model::TriangleMesh read_mesh_file(const std::filesystem::path& path, const Mesh
     ::close(pipe_fds[0]);
     const rlimit cpu{static_cast<rlim_t>(options.max_seconds), static_cast<rlim_t>(options.max_seconds) + 1};
     ::setrlimit(RLIMIT_CPU, &cpu);
-#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer's shadow memory already exceeds any such limit
-    // On top of what the child inherits (the parent's threads' stacks and arenas, its scene):
-    // the address space now, from /proc/self/statm (pages), plus the allowance.
+    // On top of what the child inherits (the parent's threads' stacks and arenas, its scene,
+    // and under AddressSanitizer its shadow memory, so the limit holds there too): the
+    // address space now, from /proc/self/statm (pages), plus the allowance.
     unsigned long long pages = 0;
     if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
       if (std::fscanf(statm, "%llu", &pages) != 1) pages = 0;
@@ -196,7 +196,6 @@ model::TriangleMesh read_mesh_file(const std::filesystem::path& path, const Mesh
                                              options.max_memory_bytes);
     const rlimit memory{limit, limit};
     ::setrlimit(RLIMIT_AS, &memory);
-#endif
     ::alarm(static_cast<unsigned>(options.max_seconds) + 2);  // wall time too (a blocked read)
     int code = 0;
     try {
