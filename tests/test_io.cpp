@@ -2,6 +2,7 @@
 // values, and refusal of inconsistent input without leaving a file behind.
 #include <gtest/gtest.h>
 #include <png.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -222,6 +223,24 @@ TEST(Png, TruncatedAndCorruptFilesAreRefused) {
   }
   // Every chunk is CRC-checked by default: each corrupted byte is caught.
   EXPECT_EQ(refusals, static_cast<int>(original.size() - 8));
+}
+
+// A chunk that claims more bytes than the file holds is refused before libpng allocates its
+// claim: a 133-byte file whose tEXt chunk claimed 2 GB had 2 GB allocated and touched
+// (found by fuzz_png: fuzz/regressions/png/text-chunk-claims-2GB.png).
+TEST(Png, ChunksLongerThanTheFileAreRefusedBeforeTheyAreAllocated) {
+  PngDir dir;
+  auto b = file_bytes(noise_png(dir.path, 4, 4));
+  // After the signature and IHDR (8 + 25 bytes): a tEXt chunk's header claiming 0x7965000e bytes.
+  const std::vector<std::uint8_t> text = {0x79, 0x65, 0x00, 0x0e, 't', 'E', 'X', 't', 'C', 'o', 'm'};
+  b.insert(b.begin() + 33, text.begin(), text.end());
+  const fs::path p = dir.path / "claims_2GB_text.png";
+  put_bytes(p, b);
+  rusage before{}, after{};
+  ::getrusage(RUSAGE_SELF, &before);
+  EXPECT_TRUE(refused(p, "truncated: the chunk at byte 33 claims 2036662286 bytes, more than the file holds"));
+  ::getrusage(RUSAGE_SELF, &after);
+  EXPECT_LT(after.ru_maxrss - before.ru_maxrss, 256 * 1024) << "kB more at the peak";
 }
 
 // Only regular files are read: a FIFO (which would block a plain open until a writer comes)

@@ -126,6 +126,28 @@ void read_from_memory(png_structp png, png_bytep out, png_size_t length) {
   d->position += length;
 }
 
+/// Every chunk up to IEND lies inside the file; else why not. libpng allocates a chunk's
+/// claimed length before it reads the chunk (and png_set_chunk_malloc_max does not hold it
+/// for every chunk: a 133-byte file claiming a 2 GB tEXt chunk had 2 GB allocated), so the
+/// lengths are checked against the bytes first. A file that does not begin as a PNG is left
+/// to libpng to refuse.
+std::string chunks_outside_the_file(const std::vector<std::uint8_t>& bytes) {
+  static constexpr std::uint8_t signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), signature, 8) != 0) return "";
+  std::size_t at = 8;
+  while (bytes.size() - at >= 8) {
+    const std::uint64_t length = (std::uint64_t{bytes[at]} << 24) | (std::uint64_t{bytes[at + 1]} << 16) |
+                                 (std::uint64_t{bytes[at + 2]} << 8) | bytes[at + 3];
+    const std::uint64_t left = bytes.size() - at - 8;  // after the chunk's length and type
+    if (length + 4 > left)
+      return "truncated: the chunk at byte " + std::to_string(at) + " claims " + std::to_string(length) +
+             " bytes, more than the file holds";
+    if (std::memcmp(bytes.data() + at + 4, "IEND", 4) == 0) break;
+    at += static_cast<std::size_t>(length) + 12;
+  }
+  return "";
+}
+
 /// Decodes d->file into d->image; false with d->error set when libpng or a check refuses it.
 /// No C++ object lives in this frame (see PngDecode).
 bool decode_gray(PngDecode* d) {
@@ -166,6 +188,8 @@ bool decode_gray(PngDecode* d) {
 GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& limits) {
   // The whole file first (a regular file only, of bounded size: no FIFO, device or directory).
   const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
+  if (const std::string why = chunks_outside_the_file(bytes); !why.empty())
+    throw std::runtime_error(path.string() + ": " + why);
   PngDecode d;
   d.file = &bytes;
   d.limits = limits;

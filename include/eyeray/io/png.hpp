@@ -27,7 +27,8 @@ struct PngReadLimits {
 
 /// Reads an 8- or 16-bit grayscale PNG (as write_png_gray writes, or any other, interlaced or
 /// not). Refused with the file's name and the reason: not a regular file, larger than the
-/// limits, not a grayscale PNG of 8 or 16 bits, truncated or corrupt data (CRC, zlib).
+/// limits, not a grayscale PNG of 8 or 16 bits, truncated or corrupt data (CRC, zlib; a chunk
+/// that claims more bytes than the file holds is refused before anything is allocated for it).
 struct GrayImage {
   int width = 0, height = 0, bits = 0;
   std::vector<std::uint16_t> pixels;
