@@ -335,4 +335,45 @@ TEST(Exr, TruncatedFilesAndHugeWindowsAreRefused) {
   EXPECT_THROW(eyeray::io::read_exr(dir.path / "fifo.exr"), std::runtime_error);
 }
 
+// An attribute that claims more bytes than the file holds is refused before OpenEXR allocates
+// its claim: a 336-byte file with an attribute of an unknown type claiming 1.9 GB had 1.9 GB
+// allocated (found by fuzz_exr: fuzz/regressions/exr/attribute-claims-1.9GB.exr). Here an
+// opaque attribute claiming 0x70000000 bytes, first in the header of a valid file.
+TEST(Exr, AttributesLongerThanTheFileAreRefusedBeforeTheyAreAllocated) {
+  PngDir dir;
+  const fs::path good = dir.path / "good.exr";
+  std::vector<float> y(4 * 3, 0.5f);
+  eyeray::io::write_exr(good, 4, 3, {{"Y", y}});
+  auto b = file_bytes(good);
+  const std::string attribute = std::string("junk") + '\0' + "opaque" + '\0' + std::string("\0\0\0\x70", 4);
+  b.insert(b.begin() + 8, attribute.begin(), attribute.end());
+  const fs::path p = dir.path / "claims.exr";
+  put_bytes(p, b);
+  try {
+    eyeray::io::read_exr(p);
+    ADD_FAILURE() << "read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(p.string() + ": not a readable EXR (truncated: the header's attribute at byte 8 "
+                                         "claims 1879048192 bytes, more than the file holds)"),
+              std::string::npos)
+        << e.what();
+  }
+  // The same attribute with its size true (4 bytes of value) is read past, as OpenEXR does.
+  // The file's one data chunk (3 lines, ZIP's 16 a chunk) follows the offset table that ends
+  // the header: its entry, the chunk's position, moves with the inserted bytes.
+  auto fine = file_bytes(good);
+  std::size_t table = 8;
+  for (std::uint64_t v = 0; table + 8 <= fine.size(); ++table) {
+    std::memcpy(&v, fine.data() + table, 8);
+    if (v == table + 8) break;
+  }
+  ASSERT_LT(table + 8, fine.size());
+  const std::string small = std::string("junk") + '\0' + "opaque" + '\0' + std::string("\x04\0\0\0abcd", 8);
+  const std::uint64_t moved = table + 8 + small.size();
+  std::memcpy(fine.data() + table, &moved, 8);
+  fine.insert(fine.begin() + 8, small.begin(), small.end());
+  put_bytes(p, fine);
+  EXPECT_EQ(eyeray::io::read_exr(p).planes.size(), 1u);
+}
+
 }  // namespace

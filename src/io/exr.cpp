@@ -75,10 +75,47 @@ class MemoryStream : public Imf::IStream {
   std::uint64_t position_ = 0;
 };
 
+/// Every attribute of the header(s) lies inside the file; else why not. OpenEXR allocates an
+/// attribute's claimed size before it reads the value (a 336-byte file claiming a 1.9 GB
+/// attribute of an unknown type had 1.9 GB allocated), so the sizes are checked against the
+/// bytes first: magic and version (8 bytes), then per header its attributes (name, type name,
+/// each ending in a 0 byte, a 32-bit size, the value) up to an empty name; a multi-part file
+/// has headers up to an empty one. What does not look like an EXR header is left to OpenEXR.
+std::string attributes_outside_the_file(const std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() < 8 || bytes[0] != 0x76 || bytes[1] != 0x2f || bytes[2] != 0x31 || bytes[3] != 0x01) return "";
+  const bool multipart = (bytes[5] & 0x10) != 0;  // version flag bit 12
+  std::size_t at = 8;
+  auto zero_ended = [&](std::size_t from) -> std::size_t {  // the end of a name, or 0
+    for (std::size_t i = from; i < bytes.size() && i < from + 256; ++i)
+      if (bytes[i] == 0) return i;
+    return 0;
+  };
+  while (at < bytes.size()) {
+    if (bytes[at] == 0) {  // an empty name: the end of a header
+      ++at;
+      if (!multipart || (at < bytes.size() && bytes[at] == 0)) break;
+      continue;
+    }
+    const std::size_t name_end = zero_ended(at);
+    const std::size_t type_end = name_end ? zero_ended(name_end + 1) : 0;
+    if (!type_end || bytes.size() - type_end - 1 < 4) return "";
+    const std::size_t p = type_end + 1;
+    const std::uint32_t size = std::uint32_t{bytes[p]} | (std::uint32_t{bytes[p + 1]} << 8) |
+                               (std::uint32_t{bytes[p + 2]} << 16) | (std::uint32_t{bytes[p + 3]} << 24);
+    if (size > bytes.size() - p - 4)
+      return "truncated: the header's attribute at byte " + std::to_string(at) + " claims " +
+             std::to_string(size) + " bytes, more than the file holds";
+    at = p + 4 + size;
+  }
+  return "";
+}
+
 }  // namespace
 
 ExrImage read_exr(const std::filesystem::path& path, const ExrReadLimits& limits) {
   const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
+  if (const std::string why = attributes_outside_the_file(bytes); !why.empty())
+    throw std::runtime_error(path.string() + ": not a readable EXR (" + why + ")");
   try {
     MemoryStream stream(bytes, path.string());
     Imf::InputFile file(stream);
