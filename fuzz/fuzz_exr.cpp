@@ -1,5 +1,5 @@
 // Fuzz target: an EXR radiance file (`eyeray expose`), read by io::read_exr
-// (docs/fuzzing.md). The input is the file. The limits are lowered (at most 1 M pixels and 16
+// (docs/fuzzing.md). The input is the file. The limits are lowered (at most 64 K pixels and 16
 // planes) so that a header claiming a large image costs the fuzzer little; they are checked
 // the same way at any size. Bad input must be refused by std::runtime_error.
 #include <cstdint>
@@ -13,7 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto file = fuzz::put_file("image.exr", fuzz::as_text(data, size));
   io::ExrReadLimits limits;
   limits.max_side_px = 4096;
-  limits.max_pixels = std::uint64_t{1} << 20;
+  limits.max_pixels = std::uint64_t{1} << 16;
   limits.max_planes = 16;
   try {
     const io::ExrImage image = io::read_exr(file, limits);
