@@ -69,11 +69,13 @@ slow=(
   TwoEyes.SecondPupilCoverageLiesOnItsContour
   Visibility.LimbusAgreesWithRayCastingAndBruteForce
 )
-# Tests that measure the process's own memory (its peak RSS, a run under `ulimit -v`): the
-# sanitizers' shadow memory changes exactly that, so these run only in the normal build.
+# Tests that measure or limit the process's own memory (its peak RSS, a run under an
+# address-space limit): the sanitizers' shadow memory changes exactly that (AddressSanitizer
+# cannot map its shadow under a 3 GB RLIMIT_AS), so these run only in the normal build.
 memory_measuring=(
   RenderMemory.TheEstimateIsWithinAFifthOfTheMeasuredPeak
   RenderMemory.TheCliRefusesARenderThatCannotFit
+  RenderMemory.TheLimitIsTheLeastOfTheSystemsLimits
 )
 slice=(-E "^($(IFS='|'; echo "${slow[*]} ${memory_measuring[*]}" | tr ' ' '|'))\$" --timeout 300)
 if [ "${1:-}" = "--all" ]; then
