@@ -140,6 +140,7 @@ class Wire {
   template <class T>
   bool read(T* out, std::uint64_t count) {
     if (count > (bytes_.size() - at_) / sizeof(T)) return false;
+    if (count == 0) return true;  // an empty array's data() may be null: no memcpy from or to it
     std::memcpy(out, bytes_.data() + at_, count * sizeof(T));
     at_ += count * sizeof(T);
     return true;
