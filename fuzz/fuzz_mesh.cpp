@@ -44,8 +44,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string_view text = fuzz::as_text(data, size);
   const auto file = fuzz::put_file("mesh" + extension_for(text), text);
   io::MeshReadOptions options;
-  options.max_seconds = 5;                                // a hang is the reader's refusal after this
-  options.max_memory_bytes = std::uint64_t{1} << 30;     // and so is the importer's exhausted memory
+  // Lower limits than a user's: assimp loops for ever on some malformed files (a PLY header
+  // without its end), which the reader refuses when the time is up, and the fuzzer would
+  // spend most of its time waiting for that.
+  options.max_seconds = 1;                            // a hang is the reader's refusal after this
+  options.max_memory_bytes = std::uint64_t{1} << 30;  // and so is the importer's exhausted memory
   try {
     (void)io::read_mesh_file(file, options);
   } catch (const std::runtime_error& e) {
