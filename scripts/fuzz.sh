@@ -39,6 +39,11 @@ declare -A max_len=([scene]=4096 [dataset]=4096 [sequence]=4096 [mesh]=8192 [png
 
 run() {
   local t=$1 dict=() dirs=("$out/corpus/$t" "fuzz/corpus/$t")
+  # A finding counts in the run that found it: earlier runs' inputs are moved aside, not lost.
+  if [ -n "$(ls -A "$out/artifacts/$t" 2>/dev/null)" ]; then
+    mkdir -p "$out/artifacts-earlier/$t"
+    mv "$out/artifacts/$t" "$out/artifacts-earlier/$t/$(date +%Y%m%d-%H%M%S)-$$"
+  fi
   mkdir -p "$out/corpus/$t" "$out/artifacts/$t"
   [ -f "fuzz/$t.dict" ] && dict=(-dict="fuzz/$t.dict")
   [ -d "fuzz/regressions/$t" ] && dirs+=("fuzz/regressions/$t")
