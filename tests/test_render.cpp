@@ -234,6 +234,87 @@ TEST(Render, ScleraWhiteFurnace) {
   }
 }
 
+// A graded environment, L(w) = nadir + (zenith - nadir) (1 + w . up) / 2, on an uncoated
+// sclera (tear film index 1: no Fresnel reflection) whose hemisphere sees only the
+// environment: a Lambertian surface of albedo a and normal n reflects, in closed form,
+//   a / pi int L(w) cos dw = a (nadir + (zenith - nadir) (1/2 + (n . up) / 3)),
+// since int_hemisphere (w . up) cos dw = 2 pi (n . up) / 3. Two ups (world +y and a tilted
+// one), the normal taken per pixel from the sphere. And the pixels that see only the
+// environment take its radiance along their rays.
+TEST(Render, GradedEnvironmentOnAnUncoatedScleraMatchesTheClosedForm) {
+  for (const char* up : {"[0, 1, 0]", "[0.6, -0.8, 0]"}) {
+    const double zenith = 1.0, nadir = 0.2, albedo = 0.7;
+    const auto s = make_scene(std::string(R"({"camera": {"position_mm": [60, 0, 0], "look_at_mm": [0, 0, 0],
+        "resolution_px": [64, 64], "fx_px": 400},
+      "render": {"samples_per_pixel": 256, "shading_samples_per_pixel": 0, "depth_of_field": false,
+        "environment": {"zenith_radiance": 1.0, "nadir_radiance": 0.2, "up": )") + up + R"(},
+        "materials": {"sclera_albedo": 0.7, "tear_film_index": 1.0}}})");
+    const auto& env = s.render.environment;
+    const Vec3 up_world(env.up_world[0], env.up_world[1], env.up_world[2]);
+    EXPECT_NEAR(up_world.norm(), 1.0, 1e-15);
+    const Rendered r = render_region(s, 20, 20, 24, 24);
+    double sum = 0.0, sum2 = 0.0;
+    int count = 0;
+    for (int y = r.y0; y < r.y0 + r.h; ++y)
+      for (int x = r.x0; x < r.x0 + r.w; ++x) {
+        const auto ray = render::camera_ray(s.camera, Vec2(x, y), {0.5, 0.5}, false);
+        const auto hit = eyeray::core::first_sphere_hit(ray->origin, ray->direction, s.eye.eyeball_centre_world(),
+                                                        s.eye.geometry().eyeball_radius_mm);
+        ASSERT_TRUE(hit.has_value());
+        const Vec3 n = (ray->origin + *hit * ray->direction - s.eye.eyeball_centre_world()).normalized();
+        const double expected = albedo * (nadir + (zenith - nadir) * (0.5 + n.dot(up_world) / 3.0));
+        const double error = r.at(x, y) - expected;
+        sum += error;
+        sum2 += error * error;
+        ++count;
+      }
+    const double mean = sum / count, sd = std::sqrt(sum2 / count - mean * mean);
+    std::cout << "up " << up << ": mean error " << mean << ", pixel sd " << sd << "\n";
+    EXPECT_LT(std::abs(mean), 4.0 * sd / std::sqrt(count) + 1e-4);
+    EXPECT_LT(sd, 0.03);
+    // With a wide view (fx 20 px: the corner rays pass 45 mm from the eye) the corner pixels
+    // see past the eye: the environment along their rays (linear in the direction, so the
+    // pixel's mean is its centre ray's value to the pixel's curvature).
+    const auto wide = make_scene(std::string(R"({"camera": {"position_mm": [60, 0, 0], "look_at_mm": [0, 0, 0],
+        "resolution_px": [64, 64], "fx_px": 20},
+      "render": {"samples_per_pixel": 256, "depth_of_field": false,
+        "environment": {"zenith_radiance": 1.0, "nadir_radiance": 0.2, "up": )") + up + "}}}");
+    const Rendered corner = render_region(wide, 0, 0, 2, 2);
+    for (int y = 0; y < 2; ++y)
+      for (int x = 0; x < 2; ++x) {
+        double expected = 0.0;
+        constexpr int sub = 32;
+        for (int i = 0; i < sub; ++i)
+          for (int j = 0; j < sub; ++j) {
+            const Vec2 p_img(x - 0.5 + (i + 0.5) / sub, y - 0.5 + (j + 0.5) / sub);
+            const Vec3 d = render::camera_ray(wide.camera, p_img, {0.5, 0.5}, false)->direction;
+            expected += env.radiance(d.x(), d.y(), d.z()) / (sub * sub);
+          }
+        EXPECT_NEAR(corner.at(x, y), expected, 1e-4 * expected) << up << " pixel " << x << ", " << y;
+      }
+  }
+}
+
+TEST(Render, EnvironmentIsRefusedWithTheUniformBackgroundAndWithoutADirection) {
+  const auto message = [](const std::string& render) {
+    try {
+      (void)make_scene(R"({"render": )" + render + "}");
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"({"background_radiance": 1, "environment": {}})")
+                .find("render.environment: not allowed with render.background_radiance"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"environment": {"up": [0, 0, 0]}})").find("render.environment.up = [0.0, 0.0, 0.0]: must be a direction"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"environment": {"zenith_radiance": -1}})")
+                .find("render.environment.zenith_radiance = -1: must be in [0.0, 1000000.0]"),
+            std::string::npos);
+  EXPECT_NE(message(R"({"environment": {"sky": 1}})").find("render.environment.sky"), std::string::npos);
+}
+
 // The sclera lit by one LED in a black environment, against a quadrature of the LED's
 // solid angle (independent of the renderer's NEE, MIS and BSDF sampling). Two LEDs: a small
 // far one, lit almost only by next-event estimation, and a large near one with a bounce

@@ -1134,7 +1134,7 @@ TEST(SceneRender, DefaultsAndValues) {
   EXPECT_EQ(d.render.seed, 0u);
   EXPECT_EQ(d.render.max_bounces, 8);
   EXPECT_TRUE(d.render.depth_of_field);
-  EXPECT_EQ(d.render.background_radiance, 0.0);
+  EXPECT_TRUE(d.render.environment.black());
   EXPECT_EQ(d.render.coverage_samples_per_axis, 8);
   EXPECT_FALSE(d.white_radiance.has_value());
   EXPECT_DOUBLE_EQ(d.materials.tear_film_index, 1.337);
@@ -1149,7 +1149,8 @@ TEST(SceneRender, DefaultsAndValues) {
   EXPECT_EQ(e.render.seed, 9u);
   EXPECT_EQ(e.render.max_bounces, 0);
   EXPECT_FALSE(e.render.depth_of_field);
-  EXPECT_EQ(e.render.background_radiance, 0.5);
+  EXPECT_EQ(e.render.environment.zenith_radiance, 0.5);
+  EXPECT_EQ(e.render.environment.nadir_radiance, 0.5);
   EXPECT_EQ(e.render.coverage_samples_per_axis, 2);
   EXPECT_EQ(*e.white_radiance, 0.01);
   EXPECT_EQ(e.materials.sclera_albedo, 0.7);

@@ -183,7 +183,12 @@ const std::map<std::string, Value>& values() {
       {"render.image_index", [](const D& d) { return Json(d.render.image_index); }},
       {"render.max_bounces", [](const D& d) { return Json(d.render.max_bounces); }},
       {"render.depth_of_field", [](const D& d) { return Json(d.render.depth_of_field); }},
-      {"render.background_radiance", [](const D& d) { return Json(d.render.background_radiance); }},
+      {"render.background_radiance", [](const D& d) { return Json(d.render.environment.zenith_radiance); }},
+      // Absent: black (the same as a uniform 0).
+      {"render.environment", [](const D& d) { return d.render.environment.black() ? Json(nullptr) : Json::object(); }},
+      {"render.environment.zenith_radiance", [](const D& d) { return Json(d.render.environment.zenith_radiance); }},
+      {"render.environment.nadir_radiance", [](const D& d) { return Json(d.render.environment.nadir_radiance); }},
+      {"render.environment.up", [](const D& d) { return Json(d.render.environment.up_world); }},
       {"render.white_radiance", [](const D& d) { return d.white_radiance ? Json(*d.white_radiance) : Json(nullptr); }},
       {"render.coverage_samples_per_axis", [](const D& d) { return Json(d.render.coverage_samples_per_axis); }},
       {"render.materials.tear_film_index", [](const D& d) { return Json(d.materials.tear_film_index); }},
@@ -322,6 +327,8 @@ const DerivedTable& derived() {
       {"camera.look_at_mm",
        {"`eye.position_mm`", {{R"({"eye": {"position_mm": [3, -2, 1]}})", Json::array({3.0, -2.0, 1.0})}}}},
       {"camera.fy_px", {"`fx_px`", {{R"({"camera": {"fx_px": 1500}})", 1500.0}}}},
+      {"render.environment.nadir_radiance",
+       {"`zenith_radiance`", {{R"({"render": {"environment": {"zenith_radiance": 0.25}}})", 0.25}}}},
       // (W - 1)/2, (H - 1)/2 of a 101 x 51 image.
       {"camera.cx_px", {"(width − 1)/2", {{R"({"camera": {"resolution_px": [101, 51]}})", 50.0}}}},
       {"camera.cy_px", {"(height − 1)/2", {{R"({"camera": {"resolution_px": [101, 51]}})", 25.0}}}},

@@ -138,7 +138,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
     iris_textures_.emplace_back(m);
   }
-  face_first_test_ = settings.skip_empty_pixels && settings.background_radiance == 0.0 && tracer.has_face();
+  face_first_test_ = settings.skip_empty_pixels && settings.environment.black() && tracer.has_face();
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
     throw std::invalid_argument("Integrator: an exposure motion needs its poses and non-negative times");
@@ -164,7 +164,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
     }
     if (!hit) {
       // Inside the eye every ray meets a surface; outside, it sees the environment.
-      if (!st.inside) radiance += beta * settings_.background_radiance;
+      if (!st.inside) radiance += beta * settings_.environment.radiance(d.x(), d.y(), d.z());
       return radiance;
     }
     const double d_dot_n = d.dot(hit->normal);
@@ -480,10 +480,12 @@ double Integrator::pixel(int x, int y) const {
   // to 1e-6 px between the nodes; where that fails, or a node has no inverse (beyond the
   // fold), each sample is inverted exactly.
   const PixelLensInverse lens_inverse(camera_, x, y);
-  if (settings_.skip_empty_pixels && pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.bounding_balls())) {
-    // Every sample would miss everything and return the background: the same sum.
+  if (settings_.skip_empty_pixels && settings_.environment.uniform() &&
+      pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.bounding_balls())) {
+    // Every sample would miss everything and return the (uniform) environment: the same sum.
+    // A graded environment differs along each sample's ray: those pixels are traced.
     double sum = 0.0;
-    for (int s = 0; s < settings_.samples_per_pixel; ++s) sum += settings_.background_radiance;
+    for (int s = 0; s < settings_.samples_per_pixel; ++s) sum += settings_.environment.zenith_radiance;
     return sum / settings_.samples_per_pixel;
   }
   // Sample sets keyed by (seed, image, pixel), so that the frames of a sequence differ.
@@ -497,7 +499,7 @@ double Integrator::pixel(int x, int y) const {
   // hair have no specular part) or a black background: its samples beyond the shading ones
   // add exactly 0 (bit-identical to tracing them).
   int samples = settings_.samples_per_pixel;
-  if (settings_.skip_empty_pixels && settings_.background_radiance == 0.0 &&
+  if (settings_.skip_empty_pixels && settings_.environment.black() &&
       pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.specular_bounding_balls()))
     samples = shading;
   PixelCache cache;

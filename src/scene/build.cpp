@@ -163,7 +163,8 @@ double resolved_white_radiance(const SceneDescription& d, const model::Eye& eye,
   if (d.white_radiance) return *d.white_radiance;
   // The radiance of a white Lambertian surface at the corneal apex that every LED lights
   // head-on (sum of I / (pi d^2)), in the scene's environment.
-  double white = d.render.background_radiance;
+  // (The environment's mean radiance: what a white sphere there reflects of it on average.)
+  double white = d.render.environment.mean_radiance();
   for (const auto& led : leds) {
     const core::Vec3 to_apex = eye.apex_world() - led.position_world();
     white += led.parameters().radiant_intensity_mw_sr * led.relative_intensity(to_apex) /

@@ -2,9 +2,32 @@
 // line): plain values, so that scene descriptions can hold them without the renderer.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 namespace eyeray::render {
+
+/// The ambient near-infrared light that rays leaving the scene see (mW / (sr mm^2)): a
+/// radiance linear in the cosine of the ray's angle to `up_world`,
+///   L(w) = nadir + (zenith - nadir) (1 + w . up) / 2,
+/// uniform when the two are equal (the room's walls, ceiling and windows as one smooth sky).
+/// A diffuse surface facing `up` then receives the irradiance pi (zenith 5/6 + nadir 1/6),
+/// one facing the horizon pi (zenith + nadir) / 2. Black (the default): the LEDs alone.
+struct Environment {
+  double zenith_radiance = 0.0;
+  double nadir_radiance = 0.0;
+  std::array<double, 3> up_world{0.0, 1.0, 0.0};  ///< unit vector
+  bool black() const { return zenith_radiance == 0.0 && nadir_radiance == 0.0; }
+  bool uniform() const { return zenith_radiance == nadir_radiance; }
+  /// The radiance seen along the unit direction (x, y, z).
+  double radiance(double x, double y, double z) const {
+    if (uniform()) return zenith_radiance;
+    const double c = x * up_world[0] + y * up_world[1] + z * up_world[2];
+    return nadir_radiance + (zenith_radiance - nadir_radiance) * 0.5 * (1.0 + c);
+  }
+  /// The mean radiance over all directions (what a white sphere reflects on average).
+  double mean_radiance() const { return 0.5 * (zenith_radiance + nadir_radiance); }
+};
 
 /// Inert render settings (scene file `render`, overridable on the command line).
 struct RenderSettings {
@@ -17,7 +40,7 @@ struct RenderSettings {
   std::uint64_t image_index = 0;         ///< frame number of a sequence (a key of the streams)
   int max_bounces = 8;                   ///< diffuse bounces after the camera's specular chain
   bool depth_of_field = true;            ///< false: pinhole even when f_number > 0
-  double background_radiance = 0.0;      ///< constant environment, mW / (sr mm^2)
+  Environment environment;               ///< rays that leave the scene (scene: background_radiance or environment)
   int coverage_samples_per_axis = 8;     ///< for the label and coverage images
   /// Pixels whose whole bundle of camera rays misses the scene's bounding balls are set to
   /// the background without tracing; and with a black background, a pixel whose bundle

@@ -17,7 +17,26 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   rs.image_index = static_cast<std::uint64_t>(r.integer("image_index", static_cast<int>(defaults.render.image_index), 0, 2147483647));
   rs.max_bounces = r.integer("max_bounces", defaults.render.max_bounces, 0, 64);
   rs.depth_of_field = r.boolean("depth_of_field", defaults.render.depth_of_field);
-  rs.background_radiance = r.number("background_radiance", defaults.render.background_radiance, {0.0, 1e6});
+  // The environment: `background_radiance` (uniform) or `environment` (graded), not both.
+  const auto background = r.optional_number("background_radiance", {0.0, 1e6});
+  if (background) rs.environment.zenith_radiance = rs.environment.nadir_radiance = *background;
+  if (r.has("environment")) {
+    if (background)
+      r.problems().add(r.path_of("environment") + ": not allowed with " + r.path_of("background_radiance") +
+                       " (a uniform environment; give one or the other)");
+    ObjectReader e = r.object("environment");
+    render::Environment& env = rs.environment;
+    env.zenith_radiance = e.number("zenith_radiance", env.zenith_radiance, {0.0, 1e6});
+    env.nadir_radiance = e.number("nadir_radiance", env.zenith_radiance, {0.0, 1e6});
+    const core::Vec3 up = e.vec3("up", core::Vec3(env.up_world[0], env.up_world[1], env.up_world[2]));
+    if (!(up.norm() > 1e-9)) {
+      e.problems().add(e.path_of("up") + " = " + show_vec3(up) + ": must be a direction (not zero)");
+    } else {
+      const core::Vec3 u = up.normalized();
+      env.up_world = {u.x(), u.y(), u.z()};
+    }
+    e.finish();
+  }
   rs.coverage_samples_per_axis = r.integer("coverage_samples_per_axis", defaults.render.coverage_samples_per_axis, 1, 64);
   // At least 1e-12 mW/(sr mm^2): the PNGs' scale 1 / white stays far inside double's range
   // for every float radiance.
