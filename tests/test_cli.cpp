@@ -96,9 +96,17 @@ const char* kInvalidMessage = "eye.pupil_radius_mm = 0.01: must be in [0.05, 10.
 // ---- validate -----------------------------------------------------------------------------
 
 TEST(Cli, ValidateAcceptsEveryExample) {
-  int count = 0;
-  for (const auto& e : fs::directory_iterator(kSource / "examples")) {
-    if (e.path().extension() != ".json") continue;
+  int count = 0, setups = 0;
+  std::vector<fs::path> scenes;
+  for (const auto& e : fs::directory_iterator(kSource / "examples")) scenes.push_back(e.path());
+  for (const auto& e : fs::directory_iterator(kSource / "examples" / "setups")) {
+    scenes.push_back(e.path());
+    ++setups;
+  }
+  EXPECT_GE(setups, 3) << "the real set-ups (docs/setups.md)";
+  for (const fs::path& path : scenes) {
+    if (path.extension() != ".json") continue;
+    const auto e = fs::directory_entry(path);
     ++count;
     SCOPED_TRACE(e.path().string());
     const CliResult r = run("validate " + quote(e.path().string()));

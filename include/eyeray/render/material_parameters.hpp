@@ -16,7 +16,7 @@ inline constexpr double tear_film_index_default = 1.337;
 
 struct MaterialParameters {
   double tear_film_index = tear_film_index_default;
-  double sclera_albedo = 0.6;
+  double sclera_albedo = 0.42;  ///< a quarter darker than the skin, as in NIR images (appearance parameter)
   double iris_albedo = 0.35;
   double pupil_albedo = 0.01;
   double skin_albedo = 0.55;  ///< the eyelids' skin, Lambertian (appearance parameter)

@@ -20,9 +20,9 @@
 //
 // The diffuse albedos are appearance parameters, not measurements: no in-vivo reflectance of
 // the sclera or iris at 850 nm with a stated method was found. The defaults are chosen so
-// that renders look like near-infrared eye images (bright sclera, mid-grey iris of any
-// colour, since melanin barely absorbs at 850 nm: Daugman, "How iris recognition works",
-// IEEE TCSVT 14, 2004), and each is a scene parameter. See docs/rendering.md.
+// that renders look like near-infrared eye images (a light-grey sclera a quarter darker than the
+// skin, a mid-grey iris of any colour, since melanin barely absorbs at 850 nm: Daugman, "How
+// iris recognition works", IEEE TCSVT 14, 2004), and each is a scene parameter. See docs/rendering.md.
 #pragma once
 
 #include <cstdint>
