@@ -99,7 +99,7 @@ eyeray_module(render
   DEPENDS model
   PRIVATE_LIBS embree TBB::tbb)
 eyeray_module(sensor
-  SOURCES src/sensor/random_variates.cpp src/sensor/sensor.cpp
+  SOURCES src/sensor/random_variates.cpp src/sensor/sensor.cpp src/sensor/optics.cpp
   DEPENDS model
   PRIVATE_LIBS TBB::tbb)
 eyeray_module(io

@@ -6,3 +6,5 @@ target_compile_definitions(eyeray_bench PRIVATE EYERAY_SOURCE_DIR="${PROJECT_SOU
 add_executable(eyeray_bench_render bench_render.cpp)
 target_link_libraries(eyeray_bench_render PRIVATE eyeray benchmark::benchmark)
 target_compile_definitions(eyeray_bench_render PRIVATE EYERAY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(eyeray_bench_sensor bench_sensor.cpp)
+target_link_libraries(eyeray_bench_sensor PRIVATE eyeray benchmark::benchmark)

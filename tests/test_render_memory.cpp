@@ -87,7 +87,10 @@ TEST(RenderMemory, ThePhasesHoldTheBuffersTheRendererAllocates) {
   // The overlay and io's copy of it.
   EXPECT_DOUBLE_EQ(phase_buffers(phases, "overlay.png"), r + values + 2.0 * static_cast<double>(overlay.size()) / pixels);
   EXPECT_DOUBLE_EQ(phase_buffers(phases, "image16.png"), r + values + 2.0);
-  EXPECT_DOUBLE_EQ(phase_buffers(phases, "sensor.png"), r + maps + bytes_of(dn) / pixels + 2.0);
+  // The exposure's peak: the mean photons, their padded copy and their blur (doubles), above the
+  // charge and the read noise (doubles) with the digital numbers and the PNG's rows.
+  EXPECT_GT(3.0 * sizeof(double), 2.0 * sizeof(double) + bytes_of(dn) / pixels + 2.0);
+  EXPECT_DOUBLE_EQ(phase_buffers(phases, "sensor.png"), r + maps + 3.0 * sizeof(double));
   // A dataset writes only its files: no overlay, eye ids, coverage, depth or normals.
   const auto dataset = pipeline::memory_phases(pipeline::RenderOutputs::dataset({"image", "labels", "truth"}));
   std::vector<std::string> files;

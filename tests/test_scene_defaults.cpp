@@ -289,6 +289,10 @@ const std::map<std::string, Value>& values() {
       {"sensor.vignetting", [](const D& d) { return Json(d.sensor->vignetting); }},
       {"sensor.camera_seed", [](const D& d) { return Json(d.sensor->camera_seed); }},
       {"sensor.noise_seed", [](const D& d) { return Json(d.sensor->noise_seed); }},
+      {"sensor.psf.enabled", [](const D& d) { return Json(d.sensor->psf_enabled); }},
+      {"sensor.psf.aberration_sigma_um", [](const D& d) { return Json(d.sensor->psf_aberration_sigma_um); }},
+      {"sensor.psf.encircled_energy", [](const D& d) { return Json(d.sensor->psf_encircled_energy); }},
+      {"sensor.bloom_fraction", [](const D& d) { return Json(d.sensor->bloom_fraction); }},
       // motion
       {"motion.face_keys", [](const D& d) { return Json(d.motion->face_keys); }},
       {"motion.eye.saccade.amplitude_deg", [](const D& d) { return Json(d.motion->eye.saccade->amplitude_deg); }},

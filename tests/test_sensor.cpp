@@ -257,17 +257,20 @@ TEST(Sensor, SaturationClipsAtTheFullWell) {
     // At half the full well nothing saturates.
     const auto below = s.expose(flat_field(s, 0.5 * p.full_well_e), p.exposure_ms, 0);
     EXPECT_LT(*std::max_element(below.begin(), below.end()), expected) << preset;
-    // Infinite and absurd radiance saturate too; negative and NaN count as none (dark).
+    // Infinite and absurd radiance saturate too; negative and NaN count as none (dark). The
+    // dark ones sit in the far corner, beyond the reach of the lens's PSF (10 px here) and of
+    // the blooming around the infinite ones (capped at 10^4 full wells: some 15 px).
     std::vector<float> odd(64 * 48, 0.0f);
+    const std::size_t far = 47 * 64 + 63;
     odd[0] = std::numeric_limits<float>::infinity();
     odd[1] = 1e30f;
-    odd[2] = -1.0f;
-    odd[3] = std::numeric_limits<float>::quiet_NaN();
+    odd[far] = -1.0f;
+    odd[far - 1] = std::numeric_limits<float>::quiet_NaN();
     const auto frame_odd = s.expose(odd, p.exposure_ms, 0);
     EXPECT_EQ(frame_odd[0], expected);
     EXPECT_EQ(frame_odd[1], expected);
-    EXPECT_LT(frame_odd[2], p.black_level_dn + 10.0);
-    EXPECT_LT(frame_odd[3], p.black_level_dn + 10.0);
+    EXPECT_LT(frame_odd[far], p.black_level_dn + 10.0);
+    EXPECT_LT(frame_odd[far - 1], p.black_level_dn + 10.0);
   }
   // A saturation value that ends in .5 rounds the same way in the frame and in saturation_dn().
   auto half = *sensor::sensor_preset("machine_vision_nir");

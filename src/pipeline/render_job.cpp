@@ -102,6 +102,9 @@ SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, con
   r.saturated_fraction = static_cast<double>(saturated) / static_cast<double>(dn.size());
   r.photons_per_radiance_centre = s.photons_per_radiance(s.width() / 2, s.height() / 2) * r.exposure_ms / params.exposure_ms;
   r.bits = params.adc_bits > 8 ? 16 : 8;
+  r.working_f_number = s.working_f_number();
+  r.psf_radius_px = s.psf().radius_px;
+  r.psf_captured_energy = s.psf().captured_energy;
   io::write_png_gray(png, s.width(), s.height(), r.bits, dn);
   return r;
 }
@@ -126,6 +129,14 @@ nlohmann::json sensor_json(const sensor::SensorParameters& p, const SensorFrameR
                       {"vignetting", p.vignetting},
                       {"camera_seed", p.camera_seed},
                       {"noise_seed", p.noise_seed},
+                      {"working_f_number", frame.working_f_number},
+                      {"psf",
+                       {{"enabled", p.psf_enabled},
+                        {"aberration_sigma_um", p.psf_aberration_sigma_um},
+                        {"encircled_energy", p.psf_encircled_energy},
+                        {"kernel_radius_px", frame.psf_radius_px},
+                        {"captured_energy", frame.psf_captured_energy}}},
+                      {"bloom_fraction", p.bloom_fraction},
                       {"photons_per_radiance_centre", frame.photons_per_radiance_centre},
                       {"mean_dn", frame.mean_dn},
                       {"saturated_fraction", frame.saturated_fraction}};

@@ -36,6 +36,11 @@ constexpr double coverage_exr_bytes = (render::label_count + 1) * sizeof(float);
 constexpr double geometry_bytes = 4 * sizeof(float);  // render_geometry: depth and the normal
 /// sensor::Sensor's maps: photons per radiance (double), PRNU and DSNU (float).
 constexpr double sensor_map_bytes = sizeof(double) + 2 * sizeof(float);
+/// sensor::Sensor::expose's buffers at their peak, in the PSF's convolution: the mean photons,
+/// their copy padded at the edges (by the kernel's radius, left out here) and their blur; after
+/// it the charge and the read noise (two doubles), then the digital numbers and the PNG's rows
+/// (2 + 2 bytes), all below the peak.
+constexpr double sensor_expose_bytes = 3 * sizeof(double);
 
 /// An encoded file (PNG or EXR) is resident about four times while it is written: the
 /// encoder's growing buffer (up to twice the file while it grows), a copy of it, and the atomic
@@ -106,8 +111,9 @@ std::vector<MemoryPhase> memory_phases(const RenderOutputs& o) {
   if (o.image) phases.push_back({"image.png", r + quantised_bytes + 1.0, encoding(1.0, png_fraction)});
   if (o.overlay) phases.push_back({"overlay.png", r + quantised_bytes + 2 * rgb_bytes, encoding(rgb_bytes, png_fraction)});
   if (o.image16) phases.push_back({"image16.png", r + 2 * quantised_bytes, encoding(2.0, png_fraction)});
-  // The sensor's maps, its digital numbers and their rows (16 bits above an 8-bit ADC).
-  if (o.sensor) phases.push_back({"sensor.png", r + sensor_map_bytes + quantised_bytes + 2.0, encoding(2.0, png_fraction)});
+  // The sensor's maps and its exposure's buffers (their peak is above the digital numbers and
+  // their rows, 16 bits above an 8-bit ADC).
+  if (o.sensor) phases.push_back({"sensor.png", r + sensor_map_bytes + sensor_expose_bytes, encoding(2.0, png_fraction)});
   // The labels and eye ids are widened to 16 bits for the PNG writer, then encoded from bytes.
   const double with_coverage = r + coverage_bytes;
   if (o.labels) phases.push_back({"labels.png", with_coverage + quantised_bytes + 1.0, encoding(1.0, sparse_fraction)});

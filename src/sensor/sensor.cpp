@@ -81,6 +81,22 @@ Sensor::Sensor(const SensorParameters& params, const model::Camera& camera) : pa
   if (cp.focal_length_mm > 0.0 && cp.focus_distance_mm > cp.focal_length_mm)
     magnification = cp.focal_length_mm / (cp.focus_distance_mm - cp.focal_length_mm);
   const double n_working = cp.f_number * (1.0 + magnification);
+  working_f_number_ = n_working;
+  if (params_.psf_enabled) {
+    PsfSpec spec;
+    spec.wavelength_um = 1e-3 * params_.wavelength_nm;
+    spec.working_f_number = n_working;
+    spec.pixel_pitch_um = pitch_um_;
+    spec.aberration_sigma_um = params_.psf_aberration_sigma_um;
+    spec.encircled_energy = params_.psf_encircled_energy;
+    psf_ = make_psf_kernel(spec);
+  } else {
+    psf_.weights = {1.0};
+  }
+  // Means far beyond saturation need no exact draw: the electrons are capped at 10^4 full
+  // wells + 10^6 (blooming spreads at most a few percent of them; a Poisson mean stays exact in
+  // doubles), and so are the photons before the PSF (infinite radiance stays finite).
+  photon_cap_ = (1e4 * params_.full_well_e + 1e6) / params_.quantum_efficiency;
   // Photons per pixel per unit radiance at the axis: E = pi tau L / (4 N_w^2) in mW / mm^2
   // for L in mW / (sr mm^2); times the pixel's area (mm^2) and the exposure (s), in J after
   // 1e-3; over the photon's energy h c / lambda.
@@ -119,27 +135,62 @@ double Sensor::saturation_dn() const {
   return to_dn(params_.gain_dn_per_e * params_.full_well_e + params_.black_level_dn, max_dn());
 }
 
-double Sensor::mean_dn(double radiance, int x, int y, double exposure_ms) const {
-  const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+double Sensor::mean_dn_of_photons(double photons, std::size_t k, double exposure_ms) const {
   const double scale = exposure_ms / params_.exposure_ms;
-  const double electrons = params_.quantum_efficiency * photons_per_radiance_[k] * scale * radiance * (1.0 + prnu_[k]);
+  const double electrons = params_.quantum_efficiency * photons * scale * (1.0 + prnu_[k]);
   const double dark = params_.dark_current_e_per_s * 1e-3 * exposure_ms + dsnu_[k];
   const double signal = std::min(params_.full_well_e, std::max(0.0, electrons) + dark);
   return std::clamp(params_.gain_dn_per_e * signal + params_.black_level_dn, 0.0, static_cast<double>(max_dn()));
+}
+
+double Sensor::mean_dn(double radiance, int x, int y, double exposure_ms) const {
+  const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+  return mean_dn_of_photons(photons_per_radiance_[k] * radiance, k, exposure_ms);
+}
+
+std::vector<double> Sensor::mean_photons(const std::vector<float>& radiance) const {
+  if (radiance.size() != photons_per_radiance_.size())
+    throw std::invalid_argument("Sensor: the radiance image is not the sensor's size");
+  std::vector<double> photons(radiance.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, radiance.size()), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t k = r.begin(); k != r.end(); ++k) {
+      // Radiance below 0 or not a number counts as 0.
+      const double l = radiance[k] > 0.0f ? static_cast<double>(radiance[k]) : 0.0;
+      photons[k] = std::min(photon_cap_, photons_per_radiance_[k] * l);
+    }
+  });
+  if (psf_.radius_px == 0) return photons;
+  return convolve(photons, width_, height_, psf_);
 }
 
 std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, double exposure_ms,
                                           std::uint64_t image_index) const {
   if (radiance.size() != photons_per_radiance_.size())
     throw std::invalid_argument("Sensor::expose: the radiance image is not the sensor's size");
-  std::vector<std::uint16_t> dn(radiance.size());
+  // The image-plane irradiance as mean photons, after the PSF; then, in its place, the charge.
+  std::vector<double> charge = mean_photons(radiance);
+  std::vector<double> read_e(charge.size());
   const double scale = exposure_ms / params_.exposure_ms;
   const double dark_mean = params_.dark_current_e_per_s * 1e-3 * exposure_ms;
-  // Means beyond saturation need no exact draw: capped far above the full well, where the
-  // signal is clipped anyway (and a Poisson mean stays finite and exact in doubles).
-  const double mean_cap = 4.0 * params_.full_well_e + 1e6;
-  const double top = max_dn();
+  const double mean_cap = 1e4 * params_.full_well_e + 1e6;
   const std::uint64_t noise_key = core::mix64(params_.noise_seed ^ noise_tag);
+  tbb::parallel_for(tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& rows) {
+    for (int y = rows.begin(); y != rows.end(); ++y)
+      for (int x = 0; x < width_; ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
+        core::Pcg32 rng(noise_key, image_index, k, 0);
+        const double mean_e = params_.quantum_efficiency * charge[k] * scale * (1.0 + prnu_[k]);
+        // Photo-electrons and dark-current electrons, both Poisson: their sum is Poisson of
+        // the summed means, drawn at once; the DSNU is the pixel's fixed offset on top.
+        charge[k] = static_cast<double>(poisson(std::min(mean_cap, std::max(0.0, mean_e) + dark_mean), rng)) + dsnu_[k];
+        read_e[k] = params_.read_noise_e * standard_normal(rng);
+      }
+  });
+  // Charge above the full well spills to the neighbours or drains (one fixed order: the same
+  // on any number of threads).
+  bloom(charge, width_, height_, params_.full_well_e, params_.bloom_fraction);
+  std::vector<std::uint16_t> dn(radiance.size());
+  const double top = max_dn();
   tbb::parallel_for(tbb::blocked_range<int>(0, height_), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y != rows.end(); ++y) {
       // The row's offset, this frame (its own stream: sample 1 of the row's key).
@@ -147,17 +198,11 @@ std::vector<std::uint16_t> Sensor::expose(const std::vector<float>& radiance, do
       const double row_offset = params_.row_noise_e * standard_normal(row_rng);
       for (int x = 0; x < width_; ++x) {
         const std::size_t k = static_cast<std::size_t>(y) * width_ + x;
-        core::Pcg32 rng(noise_key, image_index, k, 0);
-        // Radiance below 0 or not a number counts as 0.
-        const double l = radiance[k] > 0.0f ? static_cast<double>(radiance[k]) : 0.0;
-        const double mean_e = params_.quantum_efficiency * photons_per_radiance_[k] * scale * l * (1.0 + prnu_[k]);
-        // Photo-electrons and dark-current electrons, both Poisson: their sum is Poisson of
-        // the summed means, drawn at once; the DSNU is the pixel's fixed offset on top.
-        const double charge = static_cast<double>(poisson(std::min(mean_cap, std::max(0.0, mean_e) + dark_mean), rng)) + dsnu_[k];
-        const double read = params_.read_noise_e * standard_normal(rng);
-        // The read chain saturates at the full well's signal; below, the noise may take the
-        // signal under the black level (the ADC clips at 0).
-        const double signal = std::min(charge + read + row_offset, params_.full_well_e);
+        // A full pixel reads as the full well; below, the read chain saturates at the full
+        // well's signal, and the noise may take the signal under the black level (the ADC
+        // clips at 0).
+        const double signal = charge[k] >= params_.full_well_e ? params_.full_well_e
+                                                               : std::min(charge[k] + read_e[k] + row_offset, params_.full_well_e);
         dn[k] = static_cast<std::uint16_t>(to_dn(params_.gain_dn_per_e * signal + params_.black_level_dn, top));
       }
     }
@@ -170,12 +215,11 @@ double Sensor::auto_exposure_ms(const std::vector<float>& radiance) const {
     throw std::invalid_argument("Sensor::auto_exposure_ms: the radiance image is not the sensor's size");
   if (!params_.auto_exposure_target_dn) return params_.exposure_ms;
   const double target = *params_.auto_exposure_target_dn;
+  const std::vector<double> photons = mean_photons(radiance);
   auto level = [&](double t) {
     double sum = 0.0;
-    for (int y = 0; y < height_; ++y)
-      for (int x = 0; x < width_; ++x)
-        sum += mean_dn(std::max(0.0f, radiance[static_cast<std::size_t>(y) * width_ + x]), x, y, t) - params_.black_level_dn;
-    return sum / static_cast<double>(radiance.size());
+    for (std::size_t k = 0; k < photons.size(); ++k) sum += mean_dn_of_photons(photons[k], k, t) - params_.black_level_dn;
+    return sum / static_cast<double>(photons.size());
   };
   double lo = params_.auto_exposure_min_ms, hi = params_.auto_exposure_max_ms;
   if (level(lo) >= target) return lo;

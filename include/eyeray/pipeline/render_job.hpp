@@ -48,6 +48,9 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
 struct SensorFrameReport {
   double exposure_ms = 0.0, mean_dn = 0.0, saturated_fraction = 0.0, photons_per_radiance_centre = 0.0;
   int bits = 0;
+  double working_f_number = 0.0;
+  int psf_radius_px = 0;             ///< the pixel-integrated PSF's half-width (0: none)
+  double psf_captured_energy = 1.0;  ///< its energy before the renormalisation
 };
 SensorFrameReport write_sensor_frame(const sensor::SensorParameters& params, const model::Camera& camera,
                                      const std::vector<float>& radiance, std::uint64_t image_index,

@@ -7,7 +7,11 @@
 //   photons per pixel       mu_p = E A t_exp lambda / (h c)
 //   electrons               mu_e = eta mu_p (1 + prnu_ij)
 //   dark electrons          mu_d = I_dark t_exp;  the charge ~ Poisson(mu_e + mu_d) + dsnu_ij
-//   signal (e-)             min(e + d + read noise + row noise (normal), full well)
+//   the lens PSF            the image-plane irradiance (photons) convolved with the pixel-
+//                           integrated PSF (optics.hpp), before the electrons and the noise
+//   blooming                charge above the full well spills to the neighbours or drains
+//   signal (e-)             full well for a full pixel, else min(charge + read noise + row
+//                           noise (normal), full well)
 //   digital number          y = clamp(round(K signal + black), 0, 2^bits - 1)
 // so that var(y) = K^2 (sigma_d^2 + mu_e) + sigma_q^2 and mu_y = K (mu_e + mu_d + dsnu) + black,
 // EMVA 1288's eqs. (6) and (9). The fixed patterns (PRNU, DSNU) are drawn from the camera's
@@ -23,6 +27,7 @@
 #include <vector>
 
 #include "eyeray/model/camera.hpp"
+#include "eyeray/sensor/optics.hpp"
 #include "eyeray/sensor/sensor_parameters.hpp"
 
 namespace eyeray::sensor {
@@ -37,6 +42,10 @@ class Sensor {
   int width() const { return width_; }
   int height() const { return height_; }
   double pixel_pitch_um() const { return pitch_um_; }
+  /// N_w = N (1 + m), the working f-number at the focus distance's magnification m.
+  double working_f_number() const { return working_f_number_; }
+  /// The pixel-integrated PSF (a single tap of 1 when psf_enabled is false).
+  const PsfKernel& psf() const { return psf_; }
   /// Mean photons per pixel and unit radiance (1 mW / (sr mm^2)) at exposure_ms, without
   /// PRNU: the radiometric chain's factor for pixel (x, y).
   double photons_per_radiance(int x, int y) const { return photons_per_radiance_[static_cast<std::size_t>(y) * width_ + x]; }
@@ -51,19 +60,28 @@ class Sensor {
   /// The frame's digital numbers for a radiance image (mW / (sr mm^2), width x height), at
   /// `exposure_ms`, with the temporal noise of frame `image_index`.
   std::vector<std::uint16_t> expose(const std::vector<float>& radiance, double exposure_ms, std::uint64_t image_index) const;
-  /// The noise-free mean digital number of a pixel (clipped at saturation).
+  /// The noise-free mean digital number of a pixel (clipped at saturation) in a field of
+  /// uniform radiance (which the PSF leaves as it is; no blooming).
   double mean_dn(double radiance, int x, int y, double exposure_ms) const;
+  /// The mean photons per pixel of a radiance image at exposure_ms, after the PSF (radiance
+  /// below 0 or not a number counts as 0; means are capped far above saturation).
+  std::vector<double> mean_photons(const std::vector<float>& radiance) const;
   /// The exposure (ms) of auto-exposure for this radiance image: bisection on the mean
-  /// noise-free signal above black over the image towards the target, within the allowed
-  /// range.
+  /// noise-free signal above black over the image (after the PSF, without blooming) towards
+  /// the target, within the allowed range.
   double auto_exposure_ms(const std::vector<float>& radiance) const;
 
  private:
   SensorParameters params_;
   int width_ = 0, height_ = 0;
   double pitch_um_ = 0.0;
+  double working_f_number_ = 0.0;
+  PsfKernel psf_;
   std::vector<double> photons_per_radiance_;  // at exposure_ms
   std::vector<float> prnu_, dsnu_;
+  double photon_cap_ = 0.0;  // the largest mean photons per pixel before the PSF
+  /// The noise-free mean DN of pixel k for `photons` at exposure_ms, at `exposure_ms`.
+  double mean_dn_of_photons(double photons, std::size_t k, double exposure_ms) const;
 };
 
 }  // namespace eyeray::sensor

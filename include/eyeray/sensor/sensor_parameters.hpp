@@ -34,6 +34,16 @@ struct SensorParameters {
   bool vignetting = true;               ///< cos^4 natural vignetting
   std::uint64_t camera_seed = 1;        ///< the fixed patterns (one camera)
   std::uint64_t noise_seed = 1;         ///< the temporal noise (with the image index)
+  // The optics and the charge overflow (optics.hpp; docs/sensor.md "The optics"), the same for
+  // both presets.
+  bool psf_enabled = true;               ///< the lens PSF (diffraction, aberration, pixel box)
+  /// sigma of the Gaussian aberration blur: a small M12 lens matched to 3 um pixels (50 %
+  /// contrast at half their Nyquist frequency) at f/2 and 850 nm (docs/sensor.md)
+  double psf_aberration_sigma_um = 2.0;
+  double psf_encircled_energy = 0.99;    ///< the kernel's support holds this much of the PSF
+  /// The fraction of the charge above the full well that spills to the 4 neighbours (the rest
+  /// drains): blooming starts at ~100x overexposure, as measured on a CMOS sensor (docs).
+  double bloom_fraction = 0.04;
 };
 
 /// The presets' parameters, by name ("machine_vision_nir", "webcam_nir"); nullopt for an

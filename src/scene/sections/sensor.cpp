@@ -49,6 +49,18 @@ sensor::SensorParameters parse_sensor(ObjectReader r) {
   p.vignetting = r.boolean("vignetting", p.vignetting);
   p.camera_seed = static_cast<std::uint64_t>(r.integer("camera_seed", static_cast<int>(p.camera_seed), 0, 2147483647));
   p.noise_seed = static_cast<std::uint64_t>(r.integer("noise_seed", static_cast<int>(p.noise_seed), 0, 2147483647));
+  // The optics (docs/sensor.md "The optics"): the lens PSF and blooming.
+  {
+    ObjectReader psf = r.object("psf");
+    p.psf_enabled = psf.boolean("enabled", p.psf_enabled);
+    // Up to 50 um: ten times the blur of the poorest small lens, and the kernel's 50 px reach.
+    p.psf_aberration_sigma_um = psf.number("aberration_sigma_um", p.psf_aberration_sigma_um, {0.0, 50.0});
+    // From 90 % (the first rings) to 99.9 % (the Airy pattern's tail falls as 1 / r^3).
+    p.psf_encircled_energy = psf.number("encircled_energy", p.psf_encircled_energy, {0.9, 0.999});
+    psf.finish();
+  }
+  // Below 1: some of the excess always drains (at 1 it would bloom without end).
+  p.bloom_fraction = r.number("bloom_fraction", p.bloom_fraction, {0.0, 1.0, false, true});
   r.finish();
   return p;
 }
