@@ -1,11 +1,15 @@
 // Tests of the procedural iris textures: mean 1 (checked on a grid independent of the one
 // that normalises it), non-negative and periodic, deterministic per seed, more contrast for
-// `light` than for `dark`, and the radial stretch with pupil dilation.
+// `light` than for `dark`, and the radial stretch with pupil dilation; the pigmentation
+// (render.materials.iris_melanin): the albedo it sets, the darker pigmented features, and the
+// refusal of an albedo given besides it.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "eyeray/render/iris_texture.hpp"
+#include "eyeray/render/material_parameters.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -81,6 +85,41 @@ TEST(IrisTexture, StretchesRadiallyBetweenPupilAndIrisEdge) {
     EXPECT_GT(large, small + 0.5);  // a 2 mm dilation moves the collarette out
     // Same texture coordinate: (r - p) / (R - p) agrees to the scan step.
     EXPECT_NEAR((small - 1.5) / 4.5, (large - 3.5) / 2.5, 2e-3);
+  }
+}
+
+TEST(IrisPigmentation, MelaninSetsTheAlbedoAndDarkensThePigmentedFeatures) {
+  using eyeray::test_support::make_scene;
+  using eyeray::test_support::refusal_messages;
+  // The documented mapping, 0.45 - 0.15 m, through the parser.
+  for (const double m : {0.0, 0.25, 0.67, 1.0}) {
+    const auto s = make_scene(R"({"render": {"materials": {"iris_melanin": )" + std::to_string(m) + "}}}");
+    EXPECT_NEAR(s.materials.iris_albedo, 0.45 - 0.15 * m, 1e-12) << m;
+  }
+  EXPECT_EQ(make_scene("{}").materials.iris_albedo, 0.35);  // absent: iris_albedo's default
+  const auto refused = refusal_messages(R"({"render": {"materials": {"iris_melanin": 0.5, "iris_albedo": 0.3}}})");
+  ASSERT_EQ(refused.size(), 1u);
+  EXPECT_EQ(refused[0], "render.materials.iris_albedo = 0.3: not allowed with render.materials.iris_melanin = 0.5, "
+                        "which sets it (to 0.375); give one of them");
+  // The pigmented features: the limbal ring (s > 0.9) and the pupillary zone (s < 0.2) are
+  // darker against the mid-iris with more melanin; the mean stays 1.
+  auto band = [](const ProceduralIris& iris, double lo, double hi) {
+    double sum = 0.0;
+    int n = 0;
+    for (double s = lo + 0.0025; s < hi; s += 0.005)
+      for (int j = 0; j < 720; ++j, ++n) sum += iris.relative_reflectance(s, 2.0 * M_PI * (j + 0.5) / 720.0);
+    return sum / n;
+  };
+  for (const auto preset : {IrisPreset::light, IrisPreset::dark}) {
+    const ProceduralIris light(preset, 5, iris_pigment_contrast(0.0)), dark(preset, 5, iris_pigment_contrast(1.0));
+    EXPECT_NEAR(stats(light).mean, 1.0, 2e-3);
+    EXPECT_NEAR(stats(dark).mean, 1.0, 2e-3);
+    const double ring_light = band(light, 0.9, 1.0) / band(light, 0.45, 0.85);
+    const double ring_dark = band(dark, 0.9, 1.0) / band(dark, 0.45, 0.85);
+    const double zone_light = band(light, 0.0, 0.2) / band(light, 0.45, 0.85);
+    const double zone_dark = band(dark, 0.0, 0.2) / band(dark, 0.45, 0.85);
+    EXPECT_LT(ring_dark, ring_light - 0.05);
+    EXPECT_LT(zone_dark, zone_light - 0.02);
   }
 }
 

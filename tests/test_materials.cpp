@@ -36,27 +36,48 @@ TEST(Materials, FresnelHemisphericalAverage) {
   EXPECT_NEAR(fresnel_hemispherical_average(1.5), 0.0918, 5e-4);
 }
 
+/// Directional albedo by quadrature over the outgoing hemisphere (in cos_o, azimuth is
+/// trivial; k midpoints): F(cos_i) + int f_d cos_o dw.
+double albedo_by_quadrature(const CoatedDiffuse& m, double ci, int k) {
+  double integral = 0.0;
+  for (int i = 0; i < k; ++i) {
+    const double co = (i + 0.5) / k;
+    integral += m.diffuse_brdf(ci, co) * co * 2.0 * M_PI / k;
+  }
+  return m.specular_reflectance(ci) + integral;
+}
+
 TEST(Materials, CoatedDiffuseIsReciprocalAndConservesEnergy) {
   for (const double albedo : {1.0, 0.6, 0.0}) {
     const CoatedDiffuse m(albedo, 1.337);
     for (const double ci : {1.0, 0.7, 0.3, 0.05}) {
       EXPECT_NEAR(m.diffuse_brdf(ci, 0.4), m.diffuse_brdf(0.4, ci), 1e-15);
       EXPECT_EQ(m.diffuse_brdf_from_reflectance(m.specular_reflectance(ci), 0.4), m.diffuse_brdf(ci, 0.4));
-      // Directional albedo by quadrature over the outgoing hemisphere (in cos_o, azimuth is
-      // trivial): F(cos_i) + int f_d cos_o dw.
-      const int k = 200000;
-      double integral = 0.0;
-      for (int i = 0; i < k; ++i) {
-        const double co = (i + 0.5) / k;
-        integral += m.diffuse_brdf(ci, co) * co * 2.0 * M_PI / k;
-      }
-      const double total = m.specular_reflectance(ci) + integral;
+      const double total = albedo_by_quadrature(m, ci, 200000);
       EXPECT_NEAR(total, m.directional_albedo(ci), 1e-8);
       EXPECT_NEAR(total, m.specular_reflectance(ci) + albedo * (1.0 - m.specular_reflectance(ci)), 1e-8);
       if (albedo == 1.0) {
         EXPECT_NEAR(total, 1.0, 1e-8) << "white furnace, cos_i " << ci;
       }
       EXPECT_LE(total, 1.0 + 1e-12);
+    }
+  }
+}
+
+// A textured point (the sclera with its frontal image): albedo x texture, clamped to [0, 1],
+// keeps the coat, reciprocity and energy conservation, by quadrature as above.
+TEST(Materials, TexturedCoatedDiffuseStaysReciprocalAndConservesEnergy) {
+  const CoatedDiffuse base(0.6, 1.337);
+  for (const double texture : {0.0, 0.5, 1.0, 1.6, 2.5, 40.0}) {
+    const CoatedDiffuse m = base.textured(texture);
+    EXPECT_DOUBLE_EQ(m.albedo(), std::min(1.0, 0.6 * texture));
+    EXPECT_EQ(m.coat_index(), base.coat_index());
+    for (const double ci : {1.0, 0.5, 0.08}) {
+      EXPECT_EQ(m.specular_reflectance(ci), base.specular_reflectance(ci));
+      EXPECT_NEAR(m.diffuse_brdf(ci, 0.3), m.diffuse_brdf(0.3, ci), 1e-15);
+      const double total = albedo_by_quadrature(m, ci, 100000);
+      EXPECT_LE(total, 1.0 + 1e-7) << "texture " << texture << ", cos_i " << ci;
+      if (0.6 * texture >= 1.0) EXPECT_NEAR(total, 1.0, 1e-7) << "clamped to a white base";
     }
   }
 }

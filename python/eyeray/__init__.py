@@ -264,11 +264,12 @@ class Scene:
 
     def save(self, path):
         """Writes the scene file (under a temporary name, then renamed: never half written).
-        Relative file names (the iris image, a head mesh) are rewritten relative to the new
+        Relative file names (the iris and sclera images, a head mesh) are rewritten relative to the new
         file's directory, so that the saved scene finds the same files."""
         directory = os.path.dirname(os.path.abspath(path))
         document = copy.deepcopy(self._document)
-        for section, key in (("render", ("materials", "iris_image")), ("head_mesh", ("file",))):
+        for section, key in (("render", ("materials", "iris_image")), ("render", ("materials", "sclera_image")),
+                             ("head_mesh", ("file",))):
             node = document.get(section)
             for k in key[:-1]:
                 node = node.get(k) if isinstance(node, dict) else None

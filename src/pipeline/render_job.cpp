@@ -231,6 +231,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
        {{"tear_film_index", scene.materials.tear_film_index},
         {"sclera_albedo", scene.materials.sclera_albedo},
         {"iris_albedo", scene.materials.iris_albedo},
+        {"iris_melanin", scene.materials.iris_melanin ? nlohmann::json(*scene.materials.iris_melanin) : nlohmann::json(nullptr)},
         {"pupil_albedo", scene.materials.pupil_albedo},
         {"skin_albedo", scene.materials.skin_albedo},
         {"eyelash_albedo", scene.materials.eyelash_albedo},
@@ -241,7 +242,18 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
           {"line_spacing_mm", scene.materials.skin_detail.line_spacing_mm},
           {"seed", scene.materials.skin_detail.seed}}},
         {"iris_texture", scene.materials.iris_texture},
-        {"iris_texture_seed", scene.materials.iris_texture_seed}}},
+        {"iris_texture_seed", scene.materials.iris_texture_seed},
+        // A frontal image's radii as used (given or detected), and the sclera image's scale.
+        {"iris_image_layout", scene.materials.iris_image_layout},
+        {"iris_image_pupil_radius_px", scene.materials.iris_image_layout == "frontal"
+                                           ? nlohmann::json(scene.materials.iris_image_pupil_radius_px)
+                                           : nlohmann::json(nullptr)},
+        {"iris_image_iris_radius_px", scene.materials.iris_image_layout == "frontal"
+                                          ? nlohmann::json(scene.materials.iris_image_iris_radius_px)
+                                          : nlohmann::json(nullptr)},
+        {"sclera_image_iris_radius_px", scene.materials.sclera_image.empty()
+                                            ? nlohmann::json(nullptr)
+                                            : nlohmann::json(scene.materials.sclera_image_iris_radius_px)}}},
       {"labels", [] {
          nlohmann::json l = nlohmann::json::object();
          for (int i = 0; i <= static_cast<int>(render::Label::glint); ++i)

@@ -142,9 +142,10 @@ MemoryEstimate estimate_render_memory(const scene::SceneDescription& description
   }
   for (const auto& hair : scene.face.hairs)
     face += (hair_point_bytes + keys * key_hair_point_bytes) * static_cast<double>(hair.points.size());
-  // The iris image (floats) in the description, the scene, the integrator and each eye's
+  // The iris and sclera images (floats) in the description, the scene, the integrator and each eye's
   // texture, and in each key of a motion; and in every further description held.
-  const double iris = sizeof(float) * static_cast<double>(description.materials.iris_image.size());
+  const double iris = sizeof(float) * static_cast<double>(description.materials.iris_image.size() +
+                                                           description.materials.sclera_image.size());
   const double iris_copies = 3.0 + (scene.second_eye ? 2.0 : 1.0) + keys + static_cast<double>(descriptions_held);
   e.scene_bytes = static_cast<std::uint64_t>(process_bytes + face + iris_copies * iris);
   return e;

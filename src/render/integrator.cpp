@@ -130,6 +130,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       materials_(materials),
       settings_(settings),
       coated_(coated_materials(materials)),
+      sclera_texture_(materials, eyes.front()->geometry()),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
   // Each eye its own procedural iris: the first from iris_texture_seed, the others from
   // seeds mixed from it (an iris image is shared).
@@ -264,7 +265,14 @@ static bool roulette_bounce(double& beta, double scale, core::Pcg32& rng) {
 
 double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceRow& row, const Vec3& d, double beta,
                                         PathState st, core::Pcg32& rng) const {
-  const CoatedDiffuse& material = *coated_[static_cast<std::size_t>(row.surface)];
+  const CoatedDiffuse& untextured = *coated_[static_cast<std::size_t>(row.surface)];
+  // A textured surface (the sclera with its image) has its own albedo at each point.
+  std::optional<CoatedDiffuse> textured;
+  if (row.textured && !sclera_texture_.uniform() && st.shade_diffuse) {
+    const model::Eye& eye = st.eyes ? *st.eyes[hit_in.eye_index] : *eyes_[hit_in.eye_index];
+    textured = untextured.textured(sclera_texture_.relative_reflectance(eye.to_eye(hit_in.point)));
+  }
+  const CoatedDiffuse& material = textured ? *textured : untextured;
   // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
   if (!st.shade_diffuse && material.coat_index() == 1.0) return 0.0;
   // Skin and hair (single-precision triangles and curves) spawn their rays a little off the

@@ -21,7 +21,8 @@ double smooth(double t) { return t * t * (3.0 - 2.0 * t); }
 
 }  // namespace
 
-ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed) : preset_(preset), seed_(seed) {
+ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pigment_contrast)
+    : preset_(preset), seed_(seed), pigment_contrast_(pigment_contrast) {
   // Light irises show deep crypts and strong fibres; dark ones a flatter, finer stroma.
   fibre_contrast_ = preset == IrisPreset::light ? 0.45 : 0.25;
   collarette_s_ = 0.3;
@@ -75,7 +76,7 @@ double ProceduralIris::raw(double s, double phi) const {
   const double ridge_s = collarette_s_ + 0.025 * std::sin(9.0 * phi) + 0.015 * std::sin(23.0 * phi + 1.0);
   const double d = (s - ridge_s) / 0.05;
   value += collarette_contrast_ * std::exp(-d * d);
-  if (s < ridge_s) value -= 0.5 * collarette_contrast_ * (1.0 - s / ridge_s);
+  if (s < ridge_s) value -= pigment_contrast_ * 0.5 * collarette_contrast_ * (1.0 - s / ridge_s);
   // Crypts: smooth dark lacunae beyond the collarette.
   for (const auto& c : crypts_) {
     if (std::abs(s - c.s) >= c.half_width_s) continue;
@@ -86,7 +87,7 @@ double ProceduralIris::raw(double s, double phi) const {
     if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 2);
   }
   // A darker rim at the iris edge (the limbal ring).
-  if (s > 0.9) value -= 0.4 * (s - 0.9) / 0.1;
+  if (s > 0.9) value -= pigment_contrast_ * 0.4 * (s - 0.9) / 0.1;
   return std::max(0.02, value);
 }
 

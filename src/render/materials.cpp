@@ -63,7 +63,8 @@ double CoatedDiffuse::directional_albedo(double cos_i) const {
 IrisTexture::IrisTexture(const MaterialParameters& params) {
   if (params.iris_texture == "light" || params.iris_texture == "dark") {
     procedural_ = std::make_unique<ProceduralIris>(
-        params.iris_texture == "light" ? IrisPreset::light : IrisPreset::dark, params.iris_texture_seed);
+        params.iris_texture == "light" ? IrisPreset::light : IrisPreset::dark, params.iris_texture_seed,
+        params.iris_melanin ? iris_pigment_contrast(*params.iris_melanin) : 1.0);
     return;
   }
   if (params.iris_texture != "image")
@@ -73,6 +74,29 @@ IrisTexture::IrisTexture(const MaterialParameters& params) {
   if (width_ < 1 || height_ < 1 ||
       params.iris_image.size() != static_cast<std::size_t>(width_) * height_)
     throw std::invalid_argument("IrisTexture: image size does not match its pixels");
+  if (params.iris_image_layout == "frontal") {
+    frontal_ = {width_, height_, params.iris_image};
+    pupil_radius_px_ = params.iris_image_pupil_radius_px;
+    iris_radius_px_ = params.iris_image_iris_radius_px;
+    if (!(pupil_radius_px_ > 0.0 && iris_radius_px_ > pupil_radius_px_))
+      throw std::invalid_argument("IrisTexture: a frontal image needs 0 < pupil radius < iris radius");
+    // The mean over (s, phi) by the midpoint rule, at least one sample per pixel crossed.
+    const int ns = std::max(16, static_cast<int>(std::ceil(2.0 * (iris_radius_px_ - pupil_radius_px_))));
+    const int nphi = std::max(256, static_cast<int>(std::ceil(4.0 * core::pi * iris_radius_px_)));
+    double sum = 0.0;
+    for (int i = 0; i < ns; ++i)
+      for (int j = 0; j < nphi; ++j) {
+        const double r = pupil_radius_px_ + (i + 0.5) / ns * (iris_radius_px_ - pupil_radius_px_);
+        const core::Vec2 p = frontal_image_point(frontal_, r, 2.0 * core::pi * (j + 0.5) / nphi);
+        sum += bilinear_clamped(frontal_, p.x(), p.y());
+      }
+    const double mean = sum / (static_cast<double>(ns) * nphi);
+    if (!(mean > 0.0)) throw std::invalid_argument("IrisTexture: the frontal image's iris is black");
+    frontal_scale_ = 1.0 / mean;
+    return;
+  }
+  if (params.iris_image_layout != "unwrapped")
+    throw std::invalid_argument("IrisTexture: unknown layout \"" + params.iris_image_layout + "\"");
   double sum = 0.0;
   for (const float v : params.iris_image) sum += v;
   const double mean = sum / params.iris_image.size();
@@ -83,6 +107,11 @@ IrisTexture::IrisTexture(const MaterialParameters& params) {
 
 double IrisTexture::relative_reflectance(double s, double phi) const {
   if (procedural_) return procedural_->relative_reflectance(s, phi);
+  if (!frontal_.pixels.empty()) {
+    const double r = pupil_radius_px_ + std::clamp(s, 0.0, 1.0) * (iris_radius_px_ - pupil_radius_px_);
+    const core::Vec2 p = frontal_image_point(frontal_, r, phi);
+    return frontal_scale_ * bilinear_clamped(frontal_, p.x(), p.y());
+  }
   // Bilinear, periodic in angle, clamped in radius; texel centres at (i + 0.5) / size.
   const double u = phi / (2.0 * core::pi) - std::floor(phi / (2.0 * core::pi));
   const double x = u * width_ - 0.5, y = std::clamp(s, 0.0, 1.0) * height_ - 0.5;
@@ -97,6 +126,40 @@ double IrisTexture::relative_reflectance(double s, double phi) const {
   const double a = at(i0, j0) + tx * (at(i0 + 1, j0) - at(i0, j0));
   const double b = at(i0, j0 + 1) + tx * (at(i0 + 1, j0 + 1) - at(i0, j0 + 1));
   return a + ty * (b - a);
+}
+
+ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeGeometry& geometry) {
+  if (params.sclera_image.empty()) return;
+  image_ = {params.sclera_image_width, params.sclera_image_height, params.sclera_image};
+  if (image_.width < 1 || image_.height < 1 ||
+      image_.pixels.size() != static_cast<std::size_t>(image_.width) * image_.height ||
+      !(params.sclera_image_iris_radius_px > 0.0))
+    throw std::invalid_argument("ScleraTexture: image size does not match its pixels, or no iris radius");
+  px_per_mm_ = params.sclera_image_iris_radius_px / geometry.iris_radius_mm;
+  // The mean over the pixels that show sclera.
+  auto mean_between = [&](double lo_px, double hi_px) {
+    double sum = 0.0;
+    long count = 0;
+    for (int y = 0; y < image_.height; ++y)
+      for (int x = 0; x < image_.width; ++x) {
+        const double r = std::hypot(x + 0.5 - 0.5 * image_.width, y + 0.5 - 0.5 * image_.height);
+        if (r < lo_px || r > hi_px) continue;
+        sum += image_.at(x, y);
+        ++count;
+      }
+    return count > 0 ? sum / count : 0.0;
+  };
+  double mean = mean_between(px_per_mm_ * geometry.limbus_radius_mm(), px_per_mm_ * geometry.eyeball_radius_mm);
+  if (!(mean > 0.0)) mean = mean_between(params.sclera_image_iris_radius_px, 1e300);
+  if (!(mean > 0.0)) throw std::invalid_argument("ScleraTexture: the image's sclera is black");
+  scale_ = 1.0 / mean;
+}
+
+double ScleraTexture::relative_reflectance(const core::Vec3& p_eye) const {
+  if (uniform() || p_eye.z() <= 0.0) return 1.0;
+  const double x = 0.5 * image_.width + px_per_mm_ * p_eye.x(), y = 0.5 * image_.height - px_per_mm_ * p_eye.y();
+  if (x < 0.0 || y < 0.0 || x > image_.width || y > image_.height) return 1.0;
+  return scale_ * bilinear_clamped(image_, x, y);
 }
 
 }  // namespace eyeray::render

@@ -102,6 +102,7 @@ class Integrator {
   std::vector<IrisTexture> iris_textures_;  ///< per eye: the second draws its own procedural iris
   /// Per surface: its material where it is coated diffuse (the sclera, skin, hair).
   std::array<std::optional<CoatedDiffuse>, surface_count> coated_;
+  ScleraTexture sclera_texture_;            ///< the sclera's image (uniform without one), shared by the eyes
   SkinDetail skin_detail_;
   bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)
   const ExposureMotion* motion_ = nullptr;

@@ -14,6 +14,10 @@ namespace eyeray::render {
 
 enum class IrisPreset { light, dark };
 
+/// The contrast factor of the procedural iris's pigmented features for a pigmentation m in
+/// [0, 1] (an appearance mapping, docs/rendering.md).
+inline double iris_pigment_contrast(double melanin) { return 0.6 + 0.8 * melanin; }
+
 /// Normalised texture radius of a point at `radius_mm` from the pupil centre.
 inline double iris_texture_radius(double radius_mm, double pupil_radius_mm, double iris_radius_mm) {
   return (radius_mm - pupil_radius_mm) / (iris_radius_mm - pupil_radius_mm);
@@ -21,7 +25,9 @@ inline double iris_texture_radius(double radius_mm, double pupil_radius_mm, doub
 
 class ProceduralIris {
  public:
-  ProceduralIris(IrisPreset preset, std::uint64_t seed);
+  /// `pigment_contrast` scales the pigmented features (the darker pupillary zone and the
+  /// limbal ring; 0.6 + 0.8 iris_melanin when that is given, else 1).
+  ProceduralIris(IrisPreset preset, std::uint64_t seed, double pigment_contrast = 1.0);
   /// Relative reflectance (>= 0, mean 1 over s in [0, 1], phi in [0, 2 pi)) at normalised
   /// radius s and angle phi (radians, eye frame).
   double relative_reflectance(double s, double phi) const;
@@ -36,6 +42,7 @@ class ProceduralIris {
   std::uint64_t seed_;
   std::vector<Crypt> crypts_;
   double fibre_contrast_, collarette_s_, collarette_contrast_;
+  double pigment_contrast_ = 1.0;
   double scale_ = 1.0;  // 1 / mean of raw()
 };
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,10 @@ struct MaterialParameters {
   double tear_film_index = tear_film_index_default;
   double sclera_albedo = 0.6;
   double iris_albedo = 0.35;
+  /// The iris's pigmentation, 0 (very light, blue) to 1 (very dark brown): when given, it sets
+  /// iris_albedo (iris_albedo_of_melanin) and the contrast of the pigmented features of the
+  /// procedural iris; absent, iris_albedo applies as given (docs/rendering.md).
+  std::optional<double> iris_melanin;
   double pupil_albedo = 0.01;
   double skin_albedo = 0.55;  ///< the eyelids' skin, Lambertian (appearance parameter)
   double eyelash_albedo = 0.12;  ///< the lashes' hair, Lambertian (appearance parameter)
@@ -28,8 +33,21 @@ struct MaterialParameters {
   /// For "image": an unwrapped (rubber-sheet) iris, columns = angle from the eye frame's +x
   /// towards +y over [0, 2 pi), rows = normalised radius from the pupil edge (top row) to
   /// the iris edge (bottom row); values relative, normalised to mean 1.
+  /// "frontal" instead: the whole eye seen head-on, the pupil at the image's centre, with the
+  /// pupil's and the iris's radii in the image (given or detected; frontal_texture.hpp).
   int iris_image_width = 0, iris_image_height = 0;
   std::vector<float> iris_image;
+  std::string iris_image_layout = "unwrapped";
+  double iris_image_pupil_radius_px = 0.0, iris_image_iris_radius_px = 0.0;  ///< frontal only
+  /// The sclera's relative reflectance (frontal layout, normalised to mean 1 over its sclera):
+  /// empty for a uniform sclera. Its scale: the iris's radius in it (px) is eye.iris_radius_mm.
+  int sclera_image_width = 0, sclera_image_height = 0;
+  std::vector<float> sclera_image;
+  double sclera_image_iris_radius_px = 0.0;
 };
+
+/// The iris's NIR albedo for a pigmentation m in [0, 1]: 0.45 - 0.15 m (an appearance mapping:
+/// no absolute NIR iris albedo is published; docs/rendering.md).
+inline double iris_albedo_of_melanin(double melanin) { return 0.45 - 0.15 * melanin; }
 
 }  // namespace eyeray::render

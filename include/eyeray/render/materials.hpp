@@ -15,6 +15,9 @@
 //   is F(cos_i) + albedo (1 - F(cos_i)), exactly 1 for a white base (the coupling of
 //   Ashikhmin & Shirley, "An anisotropic Phong BRDF model", 2000, with a Fresnel coat).
 // - Iris: Lambertian, albedo x the iris texture (clamped to 1), lit through the cornea.
+// - A frontal sclera image makes the sclera's base albedo vary per point, albedo x its value
+//   (clamped to 1): each point's BSDF is still the coated diffuse one above with an albedo in
+//   [0, 1], so reciprocity and energy conservation hold point by point.
 // - Pupil: a nearly black Lambertian disc in the iris plane: the opening to the eye's dark
 //   interior (dark-pupil imaging; the bright-pupil retro-reflection is not modelled).
 //
@@ -25,6 +28,7 @@
 // IEEE TCSVT 14, 2004), and each is a scene parameter. See docs/rendering.md.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -32,6 +36,8 @@
 #include <vector>
 
 #include "eyeray/core/math.hpp"
+#include "eyeray/model/eye.hpp"
+#include "eyeray/render/frontal_texture.hpp"
 #include "eyeray/render/iris_texture.hpp"
 #include "eyeray/render/material_parameters.hpp"
 #include "eyeray/render/skin_detail.hpp"
@@ -39,7 +45,9 @@
 namespace eyeray::render {
 
 /// The iris texture as relative reflectance (mean 1) at normalised radius s in [0, 1] and
-/// angle phi (radians, eye frame).
+/// angle phi (radians, eye frame): procedural, an unwrapped image, or a frontal image whose
+/// annulus between the pupil's and the iris's radii is read at radius r_p + s (r_i - r_p) px
+/// and angle phi (frontal_image_point), normalised to mean 1 over (s, phi).
 class IrisTexture {
  public:
   explicit IrisTexture(const MaterialParameters& params);
@@ -48,7 +56,27 @@ class IrisTexture {
  private:
   std::unique_ptr<ProceduralIris> procedural_;
   int width_ = 0, height_ = 0;
-  std::vector<float> image_;  // normalised to mean 1
+  std::vector<float> image_;  // unwrapped, normalised to mean 1
+  FloatImage frontal_;        // frontal, as read
+  double pupil_radius_px_ = 0.0, iris_radius_px_ = 0.0, frontal_scale_ = 1.0;  // 1 / its annulus's mean
+};
+
+/// The sclera's relative reflectance from a frontal image (uniform 1 without one): a point of
+/// the eye frame is projected along the optical axis onto the image, (x, y) mm -> (W/2 +
+/// k x, H/2 - k y) px with k = the iris's radius in the image (px) / eye.iris_radius_mm, so
+/// that a frontal photograph's sclera lands where it was. Normalised to mean 1 over the image's
+/// pixels that show sclera (between the limbus's and the eyeball's radii, k times theirs in
+/// mm; all pixels beyond the iris's radius if none lie there); 1 beyond the image and behind
+/// the eyeball's equator (p_eye.z <= 0).
+class ScleraTexture {
+ public:
+  ScleraTexture(const MaterialParameters& params, const model::EyeGeometry& geometry);
+  bool uniform() const { return image_.pixels.empty(); }
+  double relative_reflectance(const core::Vec3& p_eye) const;
+
+ private:
+  FloatImage image_;
+  double px_per_mm_ = 0.0, scale_ = 1.0;  // scale_: 1 / the mean over its sclera
 };
 
 /// Unpolarised Fresnel reflectance of a smooth dielectric boundary, for light arriving with
@@ -80,6 +108,13 @@ class CoatedDiffuse {
   }
   /// Directional albedo F(cos_i) + albedo (1 - F(cos_i)).
   double directional_albedo(double cos_i) const;
+  /// The same material with its albedo times a texture's relative reflectance, clamped to
+  /// [0, 1] (a textured point: still reciprocal and energy conserving).
+  CoatedDiffuse textured(double relative_reflectance) const {
+    CoatedDiffuse out = *this;
+    out.albedo_ = std::clamp(albedo_ * relative_reflectance, 0.0, 1.0);
+    return out;
+  }
 
  private:
   double albedo_, coat_index_, fresnel_average_;

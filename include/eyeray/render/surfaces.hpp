@@ -91,7 +91,8 @@ struct SurfaceRow {
   /// Part of an eye: it moves with the eye, and its labels carry the eye's index.
   bool of_eye = false;
   /// Integrator: its shading, its material (an albedo of MaterialParameters, a coat) and its
-  /// modifiers: the iris texture, the skin's fine detail (bump map).
+  /// modifiers: a texture (the iris's through the cornea; the sclera's image, when given, on a
+  /// coated diffuse surface), the skin's fine detail (bump map).
   Shading shading;
   double MaterialParameters::*albedo = nullptr;
   Coat coat = Coat::none;
@@ -117,7 +118,7 @@ inline constexpr std::array<SurfaceRow, surface_count> surface_rows{{
     {.surface = Surface::sclera, .name = "sclera", .shape = Shape::sphere, .clip = Clip::outside_cornea,
      .radius = &model::EyeGeometry::eyeball_radius_mm, .anchor = &EyePose::eyeball_centre,
      .eye_primitive = true, .of_eye = true, .shading = Shading::coated_diffuse,
-     .albedo = &MaterialParameters::sclera_albedo, .coat = Coat::tear_film, .dark_behind = true,
+     .albedo = &MaterialParameters::sclera_albedo, .coat = Coat::tear_film, .textured = true, .dark_behind = true,
      .label = Label::sclera, .margin_label = Label::sclera},
     {.surface = Surface::iris, .name = "iris", .shape = Shape::iris_plane,
      .radius = &model::EyeGeometry::iris_radius_mm, .anchor = &EyePose::pupil_centre,

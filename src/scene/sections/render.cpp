@@ -1,8 +1,14 @@
 // Scene section `render` and `render.materials` (docs/scene-format.md#render, docs/rendering.md):
-// the renderer's settings, the materials at 850 nm, the skin's detail and the iris texture (a
-// procedural one or a grayscale PNG); the defaults are render::RenderSettings' and
+// the renderer's settings, the materials at 850 nm, the skin's detail, the iris texture (a
+// procedural one or a grayscale PNG, unwrapped or frontal, its radii given or detected) and
+// the sclera's frontal image; the defaults are render::RenderSettings' and
 // render::MaterialParameters'.
+#include <algorithm>
+#include <cmath>
+#include <variant>
+
 #include "eyeray/io/png.hpp"
+#include "eyeray/render/frontal_texture.hpp"
 #include "sections.hpp"
 
 namespace eyeray::scene::sections {
@@ -28,6 +34,16 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   mp.tear_film_index = m.number("tear_film_index", mp.tear_film_index, {1.0, 3.0});
   mp.sclera_albedo = m.number("sclera_albedo", mp.sclera_albedo, {0.0, 1.0});
   mp.iris_albedo = m.number("iris_albedo", mp.iris_albedo, {0.0, 1.0});
+  // The iris's pigmentation sets its albedo (docs/rendering.md); an explicit albedo besides it
+  // would contradict it.
+  mp.iris_melanin = m.optional_number("iris_melanin", {0.0, 1.0});
+  if (mp.iris_melanin) {
+    if (const Json* albedo = m.get("iris_albedo"))
+      m.problems().add(m.path_of("iris_albedo") + " = " + show(*albedo) + ": not allowed with " +
+                       m.path_of("iris_melanin") + " = " + show_number(*mp.iris_melanin) + ", which sets it (to " +
+                       show_number(render::iris_albedo_of_melanin(*mp.iris_melanin)) + "); give one of them");
+    mp.iris_albedo = render::iris_albedo_of_melanin(*mp.iris_melanin);
+  }
   mp.pupil_albedo = m.number("pupil_albedo", mp.pupil_albedo, {0.0, 1.0});
   mp.skin_albedo = m.number("skin_albedo", mp.skin_albedo, {0.0, 1.0});
   mp.eyelash_albedo = m.number("eyelash_albedo", mp.eyelash_albedo, {0.0, 1.0});
@@ -43,30 +59,122 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   }
   mp.iris_texture = m.choice("iris_texture", mp.iris_texture, {"light", "dark", "image"});
   mp.iris_texture_seed = static_cast<std::uint64_t>(m.integer("iris_texture_seed", static_cast<int>(defaults.materials.iris_texture_seed), 0, 2147483647));
+  // A grayscale PNG as floats in [0, 1], or nullopt (the problem recorded).
+  auto read_image = [&](const std::string& key, const std::string& name) -> std::optional<render::FloatImage> {
+    const std::filesystem::path file =
+        std::filesystem::path(name).is_absolute() ? std::filesystem::path(name) : base_directory / name;
+    try {
+      const io::GrayImage png = io::read_png_gray(file);
+      const double full = (1 << png.bits) - 1;
+      render::FloatImage out{png.width, png.height, {}};
+      out.pixels.reserve(png.pixels.size());
+      double sum = 0.0;
+      for (const auto v : png.pixels) {
+        out.pixels.push_back(static_cast<float>(v / full));
+        sum += v;
+      }
+      if (!(sum > 0.0)) {
+        m.problems().add(m.path_of(key) + " = " + show(Json(name)) + ": the image is black");
+        return std::nullopt;
+      }
+      return out;
+    } catch (const std::exception& e) {
+      m.problems().add(m.path_of(key) + " = " + show(Json(name)) + ": cannot be read: " + printable(e.what()));
+      return std::nullopt;
+    }
+  };
+  // A frontal image's radius given in px: at most half the image's smaller side.
+  auto within_image = [&](const std::string& key, double radius_px, const render::FloatImage& image,
+                          const std::string& image_key) {
+    const double limit = 0.5 * std::min(image.width, image.height);
+    if (radius_px <= limit) return true;
+    m.problems().add(m.path_of(key) + " = " + show_number(radius_px) + ": must be at most " + show_number(limit) +
+                     " (half the smaller side of " + m.path_of(image_key) + ", " + std::to_string(image.width) +
+                     " x " + std::to_string(image.height) + " px)");
+    return false;
+  };
   const auto image = m.optional_string("iris_image");
+  const bool layout_given = m.has("iris_image_layout");
+  mp.iris_image_layout = m.choice("iris_image_layout", mp.iris_image_layout, {"unwrapped", "frontal"});
+  const bool frontal = mp.iris_image_layout == "frontal";
+  const Range radius_range{0.0, 16384.0, true, false};
+  const auto pupil_px = m.optional_number("iris_image_pupil_radius_px", radius_range);
+  const auto iris_px = m.optional_number("iris_image_iris_radius_px", radius_range);
+  if (layout_given && frontal && mp.iris_texture != "image")
+    m.problems().add(m.path_of("iris_image_layout") + " = \"frontal\": only allowed with iris_texture = \"image\"");
+  for (const auto& [key, value] : {std::pair{"iris_image_pupil_radius_px", pupil_px}, std::pair{"iris_image_iris_radius_px", iris_px}})
+    if (value && !frontal)
+      m.problems().add(m.path_of(key) + " = " + show_number(*value) + ": only allowed with iris_image_layout = \"frontal\" (the layout is \"" +
+                       mp.iris_image_layout + "\")");
+  if (pupil_px && iris_px && *pupil_px >= *iris_px)
+    m.problems().add(m.path_of("iris_image_pupil_radius_px") + " = " + show_number(*pupil_px) + ": must be less than " +
+                     m.path_of("iris_image_iris_radius_px") + " = " + show_number(*iris_px));
   if (mp.iris_texture == "image" && !image) {
     m.problems().add(m.path_of("iris_image") + ": required when iris_texture is \"image\"");
   } else if (image && mp.iris_texture != "image") {
     m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": only allowed with iris_texture = \"image\"");
   } else if (image) {
-    const std::filesystem::path file = std::filesystem::path(*image).is_absolute()
-                                           ? std::filesystem::path(*image)
-                                           : base_directory / *image;
-    try {
-      const io::GrayImage png = io::read_png_gray(file);
-      const double full = (1 << png.bits) - 1;
-      mp.iris_image_width = png.width;
-      mp.iris_image_height = png.height;
-      mp.iris_image.clear();
-      double sum = 0.0;
-      for (const auto v : png.pixels) {
-        mp.iris_image.push_back(static_cast<float>(v / full));
-        sum += v;
+    if (auto png = read_image("iris_image", *image)) {
+      mp.iris_image_width = png->width;
+      mp.iris_image_height = png->height;
+      if (frontal) {
+        bool fits = true;
+        if (pupil_px) fits = within_image("iris_image_pupil_radius_px", *pupil_px, *png, "iris_image") && fits;
+        if (iris_px) fits = within_image("iris_image_iris_radius_px", *iris_px, *png, "iris_image") && fits;
+        if (fits && !(pupil_px && iris_px && *pupil_px >= *iris_px)) {
+          const auto radii = render::detect_frontal_radii(*png, pupil_px, iris_px);
+          if (const auto* failure = std::get_if<render::DetectionFailure>(&radii)) {
+            m.problems().add(m.path_of(failure->pupil ? "iris_image_pupil_radius_px" : "iris_image_iris_radius_px") +
+                             ": cannot be detected in iris_image = " + show(Json(*image)) + ": " + failure->reason +
+                             "; give it");
+          } else {
+            const auto& found = std::get<render::FrontalRadii>(radii);
+            mp.iris_image_pupil_radius_px = found.pupil_radius_px;
+            mp.iris_image_iris_radius_px = found.iris_radius_px;
+          }
+        }
       }
-      if (!(sum > 0.0))
-        m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": the image is black");
-    } catch (const std::exception& e) {
-      m.problems().add(m.path_of("iris_image") + " = " + show(Json(*image)) + ": cannot be read: " + printable(e.what()));
+      mp.iris_image = std::move(png->pixels);
+    }
+  }
+  // The sclera's frontal image and its scale (the iris's radius in it).
+  const auto sclera = m.optional_string("sclera_image");
+  const auto sclera_iris_px = m.optional_number("sclera_image_iris_radius_px", radius_range);
+  if (sclera_iris_px && !sclera)
+    m.problems().add(m.path_of("sclera_image_iris_radius_px") + " = " + show_number(*sclera_iris_px) +
+                     ": only allowed with sclera_image");
+  if (sclera) {
+    if (auto png = read_image("sclera_image", *sclera)) {
+      std::optional<double> radius_px = sclera_iris_px;
+      if (radius_px) {
+        if (!within_image("sclera_image_iris_radius_px", *radius_px, *png, "sclera_image")) radius_px.reset();
+      } else if (frontal && mp.iris_image_iris_radius_px > 0.0 && png->width == mp.iris_image_width &&
+                 png->height == mp.iris_image_height) {
+        radius_px = mp.iris_image_iris_radius_px;  // registered with the frontal iris image
+      } else {
+        const auto radii = render::detect_frontal_radii(*png, std::nullopt, std::nullopt);
+        if (const auto* failure = std::get_if<render::DetectionFailure>(&radii))
+          m.problems().add(m.path_of("sclera_image_iris_radius_px") + ": cannot be detected in sclera_image = " +
+                           show(Json(*sclera)) + ": " + failure->reason + "; give it");
+        else
+          radius_px = std::get<render::FrontalRadii>(radii).iris_radius_px;
+      }
+      if (radius_px) {
+        // Something beyond the iris must be bright: the sclera's mean is its scale.
+        double sum = 0.0;
+        for (int y = 0; y < png->height; ++y)
+          for (int x = 0; x < png->width; ++x)
+            if (std::hypot(x + 0.5 - 0.5 * png->width, y + 0.5 - 0.5 * png->height) >= *radius_px) sum += png->at(x, y);
+        if (!(sum > 0.0)) {
+          m.problems().add(m.path_of("sclera_image") + " = " + show(Json(*sclera)) +
+                           ": black beyond the iris's radius (" + show_number(*radius_px) + " px)");
+        } else {
+          mp.sclera_image_width = png->width;
+          mp.sclera_image_height = png->height;
+          mp.sclera_image_iris_radius_px = *radius_px;
+          mp.sclera_image = std::move(png->pixels);
+        }
+      }
     }
   }
   m.finish();
