@@ -23,20 +23,34 @@ double smooth(double t) { return t * t * (3.0 - 2.0 * t); }
 
 ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pigment_contrast)
     : preset_(preset), seed_(seed), pigment_contrast_(pigment_contrast) {
-  // Light irises show deep crypts and strong fibres; dark ones a flatter, finer stroma.
-  fibre_contrast_ = preset == IrisPreset::light ? 0.45 : 0.25;
-  collarette_s_ = 0.3;
-  collarette_contrast_ = preset == IrisPreset::light ? 0.35 : 0.2;
+  // Light irises: strong, open fibres and slender crypts; dark ones: a flatter, finer stroma
+  // with fewer, rounder crypts (by appearance, after the seed paper's two textures).
+  const bool light = preset == IrisPreset::light;
+  fibre_contrast_ = light ? 0.9 : 0.5;
+  collarette_s_ = light ? 0.3 : 0.34;
+  collarette_contrast_ = light ? 0.3 : 0.22;
+  ruff_depth_ = 0.3;
   core::Pcg32 rng(seed, 0x1715, 0, 0);
-  const int count = preset == IrisPreset::light ? 18 : 8;
-  for (int i = 0; i < count; ++i) {
+  for (double& phase : collarette_phase_) phase = 2.0 * core::pi * rng.next_double();
+  const int crypt_count = light ? 16 : 12;
+  for (int i = 0; i < crypt_count; ++i) {
     Crypt c;
-    c.s = collarette_s_ + 0.05 + 0.35 * rng.next_double();
+    c.s = collarette_s_ + 0.08 + 0.3 * rng.next_double();
     c.phi = 2.0 * core::pi * rng.next_double();
-    c.half_width_s = 0.05 + 0.08 * rng.next_double();
-    c.half_width_phi = 0.08 + 0.14 * rng.next_double();
-    c.depth = (preset == IrisPreset::light ? 0.5 : 0.3) * (0.5 + 0.5 * rng.next_double());
+    c.half_width_s = (light ? 0.08 : 0.06) + 0.06 * rng.next_double();
+    c.half_width_phi = (light ? 0.06 : 0.1) + 0.08 * rng.next_double();
+    c.depth = (light ? 0.45 : 0.35) * (0.6 + 0.4 * rng.next_double());
     crypts_.push_back(c);
+  }
+  const int furrow_count = light ? 4 : 5;
+  for (int i = 0; i < furrow_count; ++i) {
+    Furrow f;
+    f.s = 0.72 + 0.2 * rng.next_double();
+    f.phi = 2.0 * core::pi * rng.next_double();
+    f.half_extent = 0.5 + 1.2 * rng.next_double();
+    f.depth = (light ? 0.35 : 0.4) * (0.6 + 0.4 * rng.next_double());
+    f.wave_phase = 2.0 * core::pi * rng.next_double();
+    furrows_.push_back(f);
   }
   // Normalise to mean 1 over the (s, phi) square (midpoint rule, 128 x 1024).
   double sum = 0.0;
@@ -60,34 +74,56 @@ double ProceduralIris::value_noise(int octave, double x, double y) const {
   return a + ty * (b - a);
 }
 
+namespace {
+/// phi - centre wrapped into [-pi, pi].
+double wrapped(double phi, double centre) { return std::remainder(phi - centre, 2.0 * core::pi); }
+}  // namespace
+
 double ProceduralIris::raw(double s, double phi) const {
   const double u = phi / (2.0 * core::pi);  // in [0, 1)
-  // Radial fibres: noise stretched along the radius (few cells radially, many around).
-  double fibres = 0.0, weight = 0.0;
-  for (int octave = 0; octave < 3; ++octave) {
-    const double w = 1.0 / (1 << octave);
-    const int period = 1 << (octave + 5);
-    fibres += w * value_noise(octave, u * period + 0.6 * std::sin(3.0 * s + octave), s * (2 << octave));
-    weight += w;
+  // The wavy collarette, a third of the way out (periodic in phi).
+  const double collarette = collarette_s_ + 0.03 * std::sin(7.0 * phi + collarette_phase_[0]) +
+                            0.02 * std::sin(12.0 * phi + collarette_phase_[1]) +
+                            0.012 * std::sin(23.0 * phi + collarette_phase_[2]);
+  const bool pupillary_zone = s < collarette;
+  // Radial fibres that wave: the angle is displaced by a slow noise field that changes along
+  // the radius, then thin ridges of noise stretched along the radius (many cells around, few
+  // radially) are the fibres; finer in the pupillary zone.
+  const double wave = 0.005 * (value_noise(0, u * 32.0, s * 2.5) - 0.5) + 0.002 * std::sin(2.0 * core::pi * 3.0 * s + 5.0 * phi);
+  const double uw = u + wave;
+  double fibres = 0.0;
+  for (int octave = 2; octave < 4; ++octave) {
+    const int period = 1 << (octave + 5);  // 128, 256 cells around
+    const double n = value_noise(octave, uw * period, s * (pupillary_zone ? 6.0 : 3.0) * (octave - 1));
+    const double ridge = 1.0 - std::abs(2.0 * n - 1.0);  // 1 on the fibre's axis
+    fibres += (octave == 2 ? 0.6 : 0.4) * ridge * ridge * ridge;
   }
-  fibres = fibres / weight - 0.5;  // about zero mean
-  double value = 1.0 + 2.0 * fibre_contrast_ * fibres;
-  // The collarette: a brighter, wavy ridge a third of the way out; darker pupillary zone.
-  const double ridge_s = collarette_s_ + 0.025 * std::sin(9.0 * phi) + 0.015 * std::sin(23.0 * phi + 1.0);
-  const double d = (s - ridge_s) / 0.05;
+  double value = 0.55 + fibre_contrast_ * fibres;
+  // The collarette: a bright ridge; the pupillary zone inside it darker (pigment).
+  const double d = (s - collarette) / 0.035;
   value += collarette_contrast_ * std::exp(-d * d);
-  if (s < ridge_s) value -= pigment_contrast_ * 0.5 * collarette_contrast_ * (1.0 - s / ridge_s);
-  // Crypts: smooth dark lacunae beyond the collarette.
+  if (pupillary_zone) value -= pigment_contrast_ * 0.12 * (1.0 - s / collarette);
+  // Crypts beyond the collarette: dark lacunae (fibres fade in them) with brighter rims.
   for (const auto& c : crypts_) {
-    if (std::abs(s - c.s) >= c.half_width_s) continue;
-    double dphi = phi - c.phi;  // wrapped into [-pi, pi] (phi, c.phi in [-pi, 2 pi))
-    while (dphi > core::pi) dphi -= 2.0 * core::pi;
-    while (dphi < -core::pi) dphi += 2.0 * core::pi;
+    if (std::abs(s - c.s) >= 1.4 * c.half_width_s) continue;
+    const double dphi = wrapped(phi, c.phi);
     const double r2 = std::pow((s - c.s) / c.half_width_s, 2) + std::pow(dphi / c.half_width_phi, 2);
-    if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 2);
+    if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 0.5) + 0.5 * fibre_contrast_ * fibres * (1.0 - r2);
+    else if (r2 < 1.96) value += 0.4 * c.depth * std::exp(-std::pow((std::sqrt(r2) - 1.0) / 0.12, 2));
   }
-  // A darker rim at the iris edge (the limbal ring).
-  if (s > 0.9) value -= pigment_contrast_ * 0.4 * (s - 0.9) / 0.1;
+  // Contraction furrows: thin dark concentric arcs near the outer edge, tapering at their ends.
+  for (const auto& f : furrows_) {
+    const double dphi = wrapped(phi, f.phi);
+    if (std::abs(dphi) >= f.half_extent) continue;
+    const double ds = (s - (f.s + 0.008 * std::sin(6.0 * phi + f.wave_phase))) / 0.01;
+    value -= f.depth * std::exp(-ds * ds) * std::cos(0.5 * core::pi * dphi / f.half_extent);
+  }
+  // The pupillary ruff: a dark crenellated rim at the pupil's edge.
+  const double ruff_edge = 0.035 + 0.015 * value_noise(1, u * 64.0, 0.5);
+  if (s < ruff_edge + 0.02)
+    value *= 1.0 - pigment_contrast_ * ruff_depth_ * std::clamp((ruff_edge + 0.02 - s) / 0.02, 0.0, 1.0);
+  // A darker rim at the iris's edge (the limbal ring).
+  if (s > 0.88) value -= pigment_contrast_ * 0.45 * std::pow((s - 0.88) / 0.12, 1.5);
   return std::max(0.02, value);
 }
 

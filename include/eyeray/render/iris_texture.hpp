@@ -1,5 +1,8 @@
-// Procedural near-infrared iris textures: radial fibres (stroma), the collarette and crypts,
-// as a relative reflectance of mean 1 (the material's albedo scales it). In the near infrared
+// Procedural near-infrared iris textures after the look of Swirski & Dodgson's (ETRA 2014)
+// textures: a fibrous stroma of thin bright radial fibres that wave, a wavy collarette with
+// crypts (dark lacunae with bright rims) beyond it, a darker pupillary ruff at the pupil's
+// edge, contraction furrows (dark concentric arcs) near the outer edge and a limbal ring, as a
+// relative reflectance of mean 1 (the material's albedo scales it). In the near infrared
 // melanin barely absorbs, so irises of any visible colour look alike apart from texture
 // contrast (Daugman, "Absorption spectrum of melanin", Univ. of Cambridge); `light` and
 // `dark` differ in contrast and detail, not in mean. Texture coordinates stretch radially
@@ -36,12 +39,18 @@ class ProceduralIris {
   struct Crypt {
     double s, phi, half_width_s, half_width_phi, depth;
   };
+  /// A contraction furrow: a dark concentric arc at radius s over phi +- half_extent.
+  struct Furrow {
+    double s, phi, half_extent, depth, wave_phase;
+  };
   double raw(double s, double phi) const;
   double value_noise(int octave, double x, double y) const;  // periodic in x
   IrisPreset preset_;
   std::uint64_t seed_;
   std::vector<Crypt> crypts_;
-  double fibre_contrast_, collarette_s_, collarette_contrast_;
+  std::vector<Furrow> furrows_;
+  double fibre_contrast_, collarette_s_, collarette_contrast_, ruff_depth_;
+  double collarette_phase_[3];
   double pigment_contrast_ = 1.0;
   double scale_ = 1.0;  // 1 / mean of raw()
 };
