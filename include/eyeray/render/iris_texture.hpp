@@ -1,5 +1,8 @@
-// Procedural near-infrared iris textures: radial fibres (stroma), the collarette and crypts,
-// as a relative reflectance of mean 1 (the material's albedo scales it). In the near infrared
+// Procedural near-infrared iris textures after the look of Swirski & Dodgson's (ETRA 2014)
+// textures: a fibrous stroma of thin bright radial fibres that wave, a wavy collarette with
+// crypts (dark lacunae with bright rims) beyond it, a darker pupillary ruff at the pupil's
+// edge, contraction furrows (dark concentric arcs) near the outer edge and a limbal ring, as a
+// relative reflectance of mean 1 (the material's albedo scales it). In the near infrared
 // melanin barely absorbs, so irises of any visible colour look alike apart from texture
 // contrast (Daugman, "Absorption spectrum of melanin", Univ. of Cambridge); `light` and
 // `dark` differ in contrast and detail, not in mean. Texture coordinates stretch radially
@@ -14,6 +17,10 @@ namespace eyeray::render {
 
 enum class IrisPreset { light, dark };
 
+/// The contrast factor of the procedural iris's pigmented features for a pigmentation m in
+/// [0, 1] (an appearance mapping, docs/rendering.md).
+inline double iris_pigment_contrast(double melanin) { return 0.6 + 0.8 * melanin; }
+
 /// Normalised texture radius of a point at `radius_mm` from the pupil centre.
 inline double iris_texture_radius(double radius_mm, double pupil_radius_mm, double iris_radius_mm) {
   return (radius_mm - pupil_radius_mm) / (iris_radius_mm - pupil_radius_mm);
@@ -21,7 +28,9 @@ inline double iris_texture_radius(double radius_mm, double pupil_radius_mm, doub
 
 class ProceduralIris {
  public:
-  ProceduralIris(IrisPreset preset, std::uint64_t seed);
+  /// `pigment_contrast` scales the pigmented features (the darker pupillary zone and the
+  /// limbal ring; 0.6 + 0.8 iris_melanin when that is given, else 1).
+  ProceduralIris(IrisPreset preset, std::uint64_t seed, double pigment_contrast = 1.0);
   /// Relative reflectance (>= 0, mean 1 over s in [0, 1], phi in [0, 2 pi)) at normalised
   /// radius s and angle phi (radians, eye frame).
   double relative_reflectance(double s, double phi) const;
@@ -30,12 +39,19 @@ class ProceduralIris {
   struct Crypt {
     double s, phi, half_width_s, half_width_phi, depth;
   };
+  /// A contraction furrow: a dark concentric arc at radius s over phi +- half_extent.
+  struct Furrow {
+    double s, phi, half_extent, depth, wave_phase;
+  };
   double raw(double s, double phi) const;
   double value_noise(int octave, double x, double y) const;  // periodic in x
   IrisPreset preset_;
   std::uint64_t seed_;
   std::vector<Crypt> crypts_;
-  double fibre_contrast_, collarette_s_, collarette_contrast_;
+  std::vector<Furrow> furrows_;
+  double fibre_contrast_, collarette_s_, collarette_contrast_, ruff_depth_;
+  double collarette_phase_[3];
+  double pigment_contrast_ = 1.0;
   double scale_ = 1.0;  // 1 / mean of raw()
 };
 
