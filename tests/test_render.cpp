@@ -20,6 +20,7 @@
 #include "eyeray/pipeline/scene_renderer.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/sampling.hpp"
+#include "eyeray/render/subsurface.hpp"
 #include "eyeray/scene/scene.hpp"
 #include "test_support.hpp"
 #include "eyeray/truth/ground_truth.hpp"
@@ -392,6 +393,105 @@ TEST(Render, ScleraLitByAnLedMatchesQuadrature) {
       EXPECT_LT(std::abs(mean / expected - 1.0), 0.01) << c.led;
     }
   }
+}
+
+// The sclera as a scattering medium in a white furnace: no absorption, no inner absorber (a
+// shell as thick as the eyeball: the whole ball but the corneal ball), a uniform environment of
+// radiance 1 and no LEDs. The coat and the walk conserve energy, but the corneal ball absorbs
+// the walks that wander into it (light into the clear cornea is not followed): 1.8 % of them
+// in this conservative ball, measured by the shell's walk alone from the view's central
+// entry point. So each pixel must be F(cos_i) + (1 - F(cos_i)) P_exit: the renderer's coat
+// split, entry refraction, exit and continuation to the environment against the walk itself
+// (whose energy balance tests/test_subsurface.cpp checks: a slab, and this shell with the
+// corneal ball moved away, where every walk returns). The camera looks at the back of the eye.
+TEST(Render, ScleraSubsurfaceWhiteFurnace) {
+  const auto s = make_scene(R"({"camera": {"position_mm": [0, 0, -60], "look_at_mm": [0, 0, 0],
+      "resolution_px": [64, 64], "fx_px": 800},
+    "render": {"samples_per_pixel": 256, "shading_samples_per_pixel": 0, "background_radiance": 1.0,
+      "materials": {"sclera_scattering": {"enabled": true, "absorption_per_mm": 0, "thickness_mm": 12}}}})");
+  const Rendered r = render_region(s, 24, 24, 16, 16);
+  const render::ScatteringMedium medium = render::sclera_medium(s.materials);
+  const auto& g = s.eye.geometry();
+  const render::ScleraShell shell{s.eye.eyeball_centre_world(), g.eyeball_radius_mm, 0.0, s.eye.cornea_centre_world(),
+                                  g.cornea_radius_mm};
+  auto entry = [&](int x, int y) {
+    const auto ray = render::camera_ray(s.camera, Vec2(x, y), {0.5, 0.5}, false);
+    const auto t = eyeray::core::first_sphere_hit(ray->origin, ray->direction, s.eye.eyeball_centre_world(),
+                                                  g.eyeball_radius_mm);
+    EXPECT_TRUE(t.has_value());
+    const Vec3 p = ray->origin + *t * ray->direction;
+    const Vec3 n = (p - s.eye.eyeball_centre_world()).normalized();
+    return std::tuple{p, n, ray->direction};
+  };
+  double p_exit = 0.0;
+  constexpr int walks = 40000;
+  {
+    const auto [p, n, d] = entry(32, 32);
+    for (int k = 0; k < walks; ++k) {
+      eyeray::core::Pcg32 rng(71, 0, static_cast<std::uint64_t>(k), 0);
+      const auto e = render::random_walk(medium, s.materials.tear_film_index, shell, p,
+                                         *render::refract(d, n, 1.0 / medium.index), rng, [](auto&&...) {});
+      p_exit += (e.exited ? e.weight : 0.0) / walks;
+    }
+  }
+  const double p_exit_se = std::sqrt(p_exit * (1.0 - p_exit) / walks);
+  double sum = 0.0, sum2 = 0.0;
+  const int count = r.w * r.h;
+  for (int y = r.y0; y < r.y0 + r.h; ++y)
+    for (int x = r.x0; x < r.x0 + r.w; ++x) {
+      const auto [p, n, d] = entry(x, y);
+      const double f = render::fresnel_dielectric(-d.dot(n), 1.0, s.materials.tear_film_index);
+      const double error = r.at(x, y) - (f + (1.0 - f) * p_exit);
+      sum += error;
+      sum2 += error * error;
+    }
+  const double mean = sum / count, sd = std::sqrt(sum2 / count - mean * mean);
+  std::cout << "subsurface furnace: walks leaving " << p_exit << " +- " << p_exit_se << "; mean error " << mean
+            << ", pixel sd " << sd << "\n";
+  EXPECT_GT(p_exit, 0.97);
+  EXPECT_LT(std::abs(mean), 4.0 * std::hypot(sd / std::sqrt(count), p_exit_se) + 1e-4);
+  EXPECT_LT(sd, 0.05);
+  // With the default absorption (from sclera_albedo 0.42) and the dark uvea the same sclera is darker.
+  const auto dark = make_scene(R"({"camera": {"position_mm": [0, 0, -60], "look_at_mm": [0, 0, 0],
+      "resolution_px": [64, 64], "fx_px": 800},
+    "render": {"samples_per_pixel": 64, "shading_samples_per_pixel": 0, "background_radiance": 1.0,
+      "materials": {"sclera_scattering": {"enabled": true}}}})");
+  const Rendered d = render_region(dark, 24, 24, 16, 16);
+  double dark_mean = 0.0;
+  for (const double v : d.radiance) dark_mean += v / count;
+  std::cout << "default medium in the furnace: " << dark_mean << "\n";
+  EXPECT_GT(dark_mean, 0.3);
+  EXPECT_LT(dark_mean, 0.5);
+}
+
+// The LEDs' manifold next-event estimation at the walk's scattering vertices against the walk
+// alone (an LED counted only when the path meets it after leaving the medium): a large near
+// LED, which the walk's exits find often enough; block means over the sclera agree within 4
+// standard errors of the per-pixel differences. Dropping the segment's transmittance, the
+// Fresnel transmission or the Jacobian in the NEE fails it.
+TEST(Render, ScleraSubsurfaceNextEventMatchesTheWalkAlone) {
+  const std::string json = R"({"camera": {"position_mm": [60, 0, 0], "look_at_mm": [0, 0, 0],
+      "resolution_px": [64, 64], "fx_px": 800},
+    "leds": [{"position_mm": [22, 6, -4], "radius_mm": 5.0, "viewing_angle_deg": 120, "radiant_intensity_mw_sr": 10}],
+    "render": {"samples_per_pixel": 1024, "shading_samples_per_pixel": 0, "max_bounces": 1,
+      "materials": {"sclera_scattering": {"enabled": true}}}})";
+  const auto with_nee = make_scene(json);
+  auto without = make_scene(json);
+  without.render.subsurface_next_event = false;
+  const Rendered a = render_region(with_nee, 26, 26, 12, 12), b = render_region(without, 26, 26, 12, 12);
+  double sum = 0.0, sum2 = 0.0, mean_a = 0.0;
+  const int n = 12 * 12;
+  for (int k = 0; k < n; ++k) {
+    const double d = b.radiance[k] - a.radiance[k];
+    sum += d;
+    sum2 += d * d;
+    mean_a += a.radiance[k] / n;
+  }
+  const double mean = sum / n, se = std::sqrt(std::max(0.0, sum2 / n - mean * mean) / (n - 1));
+  std::cout << "subsurface NEE " << mean_a << ", walk alone - NEE " << mean << " +- " << se << " ("
+            << 100.0 * mean / mean_a << " %)\n";
+  ASSERT_GT(mean_a, 0.0);
+  EXPECT_LT(std::abs(mean), 4.0 * se);
 }
 
 // Shading only the first K of a pixel's samples (weighted spp / K) estimates the same pixel

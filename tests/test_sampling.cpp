@@ -19,7 +19,7 @@ using eyeray::core::Vec3;
 using namespace eyeray::render;
 using eyeray::test_statistics::chi_square_p;
 
-constexpr int kTests = 14;                       // chi-square tests in this file
+constexpr int kTests = 18;                       // chi-square tests in this file
 constexpr double kAlpha = 0.01 / kTests;         // family-wise 1 % (Bonferroni)
 
 /// Simpson's rule.
@@ -93,6 +93,19 @@ TEST(Sampling, PowerCosineLedLobe) {
                                     [&](double c) { return power_cosine_pdf(c, m); }, ++seed);
     EXPECT_GT(p, kAlpha) << "m " << m;
   }
+}
+
+// The Henyey-Greenstein phase function of the sclera's medium, binned over the whole sphere
+// of directions (cos theta from -1 to 1), forward, backward, isotropic and strongly forward.
+TEST(Sampling, HenyeyGreensteinPhaseFunction) {
+  int seed = 50;
+  for (const double g : {0.0, 0.5, -0.7, 0.95}) {
+    const double p = direction_test([&](const Vec2& u) { return sample_henyey_greenstein(u, g); },
+                                    [&](double c) { return henyey_greenstein(c, g); }, ++seed);
+    EXPECT_GT(p, kAlpha) << "g " << g;
+  }
+  // Normalised, and isotropic at g = 0.
+  EXPECT_NEAR(henyey_greenstein(0.3, 0.0), 1.0 / (4.0 * M_PI), 1e-15);
 }
 
 TEST(Sampling, ConcentricDiscIsUniform) {

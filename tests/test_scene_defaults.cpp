@@ -208,6 +208,18 @@ const std::map<std::string, Value>& values() {
       {"render.materials.skin_detail.line_spacing_mm",
        [](const D& d) { return Json(d.materials.skin_detail.line_spacing_mm); }},
       {"render.materials.skin_detail.seed", [](const D& d) { return Json(d.materials.skin_detail.seed); }},
+      {"render.materials.sclera_scattering.enabled", [](const D& d) { return Json(d.materials.sclera_scattering.enabled); }},
+      {"render.materials.sclera_scattering.reduced_scattering_per_mm",
+       [](const D& d) { return Json(d.materials.sclera_scattering.reduced_scattering_per_mm); }},
+      {"render.materials.sclera_scattering.absorption_per_mm",
+       [](const D& d) {
+         const auto& a = d.materials.sclera_scattering.absorption_per_mm;
+         return a ? Json(*a) : Json(nullptr);
+       }},
+      {"render.materials.sclera_scattering.anisotropy", [](const D& d) { return Json(d.materials.sclera_scattering.anisotropy); }},
+      {"render.materials.sclera_scattering.index", [](const D& d) { return Json(d.materials.sclera_scattering.index); }},
+      {"render.materials.sclera_scattering.thickness_mm",
+       [](const D& d) { return Json(d.materials.sclera_scattering.thickness_mm); }},
       // eyelids
       {"eyelids.closedness", [](const D& d) { return Json(1.0 - d.eyelids->upper_openness); }},
       {"eyelids.upper_openness", [](const D& d) { return Json(d.eyelids->upper_openness); }},

@@ -19,6 +19,22 @@
 namespace eyeray::pipeline {
 namespace {
 
+/// The sclera's medium as used (its absorption derived when not given), or null when off.
+nlohmann::json sclera_scattering_json(const render::MaterialParameters& materials) {
+  const auto& p = materials.sclera_scattering;
+  if (!p.enabled) return nullptr;
+  const render::ScatteringMedium m = render::sclera_medium(materials);
+  return {{"reduced_scattering_per_mm", p.reduced_scattering_per_mm},
+          {"absorption_per_mm", m.absorption_per_mm},
+          {"absorption_derived_from_sclera_albedo", !p.absorption_per_mm.has_value()},
+          {"scattering_per_mm", m.scattering_per_mm},
+          {"anisotropy", p.anisotropy},
+          {"index", p.index},
+          {"thickness_mm", p.thickness_mm},
+          {"transport_mean_free_path_mm", 1.0 / (m.absorption_per_mm + p.reduced_scattering_per_mm)}};
+}
+
+
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -244,6 +260,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
       {"materials",
        {{"tear_film_index", scene.materials.tear_film_index},
         {"sclera_albedo", scene.materials.sclera_albedo},
+        {"sclera_scattering", sclera_scattering_json(scene.materials)},
         {"iris_albedo", scene.materials.iris_albedo},
         {"iris_melanin", scene.materials.iris_melanin ? nlohmann::json(*scene.materials.iris_melanin) : nlohmann::json(nullptr)},
         {"pupil_albedo", scene.materials.pupil_albedo},

@@ -21,14 +21,6 @@ double led_radiance(const model::Led& led, const Vec3& direction) {
          (core::pi * a * a);
 }
 
-namespace {
-
-/// Jacobian |d w_x / d A_y| (sr per mm^2) of the refracted path x -> p -> y by ray
-/// differentials (Igehy, "Tracing ray differentials", SIGGRAPH 1999): two orthonormal
-/// perturbations dw of the direction at x are carried to p on the sphere (centre k, radius
-/// r), through Snell's law (inside index n -> 1) and on to the LED sphere (centre c, radius
-/// a) at y; the solid angle they span (1 sr per unit) over the area they span on the LED is
-/// the Jacobian, exact to first order.
 double refraction_jacobian(const Vec3& x, const Vec3& p, const Vec3& y, const Vec3& k, double r,
                            double n, const Vec3& c, double a) {
   const Vec3 w = (p - x).normalized();
@@ -59,7 +51,53 @@ double refraction_jacobian(const Vec3& x, const Vec3& p, const Vec3& y, const Ve
   return 1.0 / dy[0].cross(dy[1]).norm();
 }
 
-}  // namespace
+
+std::optional<LedPoint> sample_led_point(const Vec3& c, double a, const Vec3& k, double r, const Vec3* p0,
+                                         const core::Vec2& u) {
+  // A defensive mixture (Hesterberg 1995) of
+  //  (1) with probability 1 - q: uniform in the solid angle of the LED seen from p0, and
+  //      projected onto the sphere;
+  //  (2) with probability q (1 without p0): uniform on the cap of the LED sphere that can face
+  //      any point of the sphere (k, r), max over p of n_y . (p - y) > 0 <=> n_y . e >
+  //      (a - r) / D (e: unit vector from c to k at distance D), which covers every LED point
+  //      that can light a point inside through the sphere (points seen from the true
+  //      refraction point but not from p0 too).
+  constexpr double q = 0.01;
+  const bool have_cone = p0 != nullptr;
+  const Vec3 to_k = k - c;
+  const double dist_k = to_k.norm();
+  const double cos_cap = std::max(-1.0, (a - r) / dist_k);
+  const double cap_pdf = 1.0 / (2.0 * core::pi * a * a * (1.0 - cos_cap));
+  Vec3 n_y;
+  if (!have_cone || u.x() < q) {
+    const double ux = have_cone ? u.x() / q : u.x();
+    const double z = 1.0 - ux * (1.0 - cos_cap), phi = 2.0 * core::pi * u.y();
+    const double sz = std::sqrt(std::max(0.0, 1.0 - z * z));
+    Vec3 e1, e2;
+    const Vec3 e = to_k / dist_k;
+    orthonormal_basis(e, e1, e2);
+    n_y = (sz * std::cos(phi)) * e1 + (sz * std::sin(phi)) * e2 + z * e;
+  } else {
+    const SphereDirection dir = sample_sphere_solid_angle(*p0, c, a, {(u.x() - q) / (1.0 - q), u.y()});
+    const auto t = core::first_sphere_hit(*p0, dir.direction, c, a);
+    if (!t) return std::nullopt;  // grazing the silhouette, in rounding
+    n_y = ((*p0 + *t * dir.direction) - c).normalized();
+  }
+  const Vec3 y = c + a * n_y;
+  // The mixture's density at y (per mm^2 of the LED's surface).
+  double pdf = have_cone ? q * cap_pdf : cap_pdf;
+  if (have_cone) {
+    const Vec3 to_p0 = *p0 - y;
+    const double dist2 = to_p0.squaredNorm();
+    const double cos_y0 = n_y.dot(to_p0) / std::sqrt(dist2);
+    if (cos_y0 > 0.0) {
+      const double sin_max = a / (c - *p0).norm();
+      const double cos_max = std::sqrt(std::max(0.0, 1.0 - sin_max * sin_max));
+      pdf += (1.0 - q) * uniform_cone_pdf(1.0, cos_max) * cos_y0 / dist2;
+    }
+  }
+  return LedPoint{y, n_y, pdf};
+}
 
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
@@ -79,20 +117,9 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
     return path.found && path.front_facing && path.in_cap;
   };
 
-  // Sampling of the LED point y = c + a n_y, a defensive mixture (Hesterberg 1995) of
-  //  (1) with probability 1 - q: uniform in the solid angle of the LED seen from p0, the
-  //      refraction point of the LED's centre, and projected onto the sphere, so that the
-  //      density follows the LED's projected area as the cornea sees it (nearly constant
-  //      weights: this is what keeps the iris free of noise);
-  //  (2) with probability q: uniform on the cap of the LED sphere that can face any point of
-  //      the corneal sphere, max over p of n_y . (p - y) > 0 <=> n_y . e > (a - r) / D (e:
-  //      unit vector from c to the corneal centre at distance D), which covers every LED point
-  //      that can light x (points seen from the true refraction point but not from p0 too).
-  constexpr double q = 0.01;
-  const Vec3 to_k = k - c;
-  const double dist_k = to_k.norm();
-  const double cos_cap = std::max(-1.0, (a - r) / dist_k);
-  const double cap_pdf = 1.0 / (2.0 * core::pi * a * a * (1.0 - cos_cap));
+  // The LED point y: sample_led_point's defensive mixture, its cone from p0, the refraction
+  // point of the LED's centre, so that the density follows the LED's projected area as the
+  // cornea sees it (nearly constant weights: this is what keeps the iris free of noise).
   // p0: given by the caller (from a nearby shading point), or solved here; any point on the
   // cornea keeps the mixture unbiased, a near one keeps its variance low.
   if (!sampling_point || !sampling_point->known) {
@@ -106,34 +133,11 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
   const bool have_cone = sampling_point->connects;
   const Vec3 p0 = sampling_point->point;
 
-  Vec3 n_y;
-  if (!have_cone || u.x() < q) {
-    const double ux = have_cone ? u.x() / q : u.x();
-    const double z = 1.0 - ux * (1.0 - cos_cap), phi = 2.0 * core::pi * u.y();
-    const double sz = std::sqrt(std::max(0.0, 1.0 - z * z));
-    Vec3 e1, e2;
-    const Vec3 e = to_k / dist_k;
-    orthonormal_basis(e, e1, e2);
-    n_y = (sz * std::cos(phi)) * e1 + (sz * std::sin(phi)) * e2 + z * e;
-  } else {
-    const SphereDirection dir = sample_sphere_solid_angle(p0, c, a, {(u.x() - q) / (1.0 - q), u.y()});
-    const auto t = core::first_sphere_hit(p0, dir.direction, c, a);
-    if (!t) return 0.0;  // grazing the silhouette, in rounding
-    n_y = ((p0 + *t * dir.direction) - c).normalized();
-  }
-  const Vec3 y = c + a * n_y;
-  // The mixture's density at y (per mm^2 of the LED's surface).
-  double pdf = have_cone ? q * cap_pdf : cap_pdf;
-  if (have_cone) {
-    const Vec3 to_p0 = p0 - y;
-    const double dist2 = to_p0.squaredNorm();
-    const double cos_y0 = n_y.dot(to_p0) / std::sqrt(dist2);
-    if (cos_y0 > 0.0) {
-      const double sin_max = a / (c - p0).norm();
-      const double cos_max = std::sqrt(std::max(0.0, 1.0 - sin_max * sin_max));
-      pdf += (1.0 - q) * uniform_cone_pdf(1.0, cos_max) * cos_y0 / dist2;
-    }
-  }
+  const auto led_point = sample_led_point(c, a, k, r, have_cone ? &p0 : nullptr, u);
+  if (!led_point) return 0.0;  // grazing the silhouette, in rounding
+  const Vec3& y = led_point->point;
+  const Vec3& n_y = led_point->normal;
+  const double pdf = led_point->pdf_per_mm2;
 
   // From the centre's refraction point, within ~a |p - x| / |y - p| of the root.
   const model::SpherePath path = solve(y, have_cone ? &p0 : nullptr);

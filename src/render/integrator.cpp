@@ -88,6 +88,7 @@ struct Integrator::PathState {
   bool camera_chain = true;             // only specular events since the camera
   bool specular_since_diffuse = false;  // a specular event since the last diffuse vertex
   double last_bsdf_pdf = 0.0;           // solid-angle pdf of the last diffuse sample
+  bool led_not_sampled = false;         // an LED met now was sampled by no NEE: counted in full
   const Instant* instant = nullptr;     // in motion: the sample's moment (eyes' poses, key time)
   const model::Eye* const* eyes = nullptr;       // in motion: the eyes at it
   const model::RigidDisplacement* head = nullptr;  // in motion: the head's displacement since t = 0
@@ -130,6 +131,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       materials_(materials),
       settings_(settings),
       coated_(coated_materials(materials)),
+      sclera_medium_(materials.sclera_scattering.enabled ? std::optional(sclera_medium(materials)) : std::nullopt),
       sclera_texture_(materials, eyes.front()->geometry()),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
   // Each eye its own procedural iris: the first from iris_texture_seed, the others from
@@ -139,6 +141,8 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
     iris_textures_.emplace_back(m);
   }
+  if (sclera_medium_ && !sclera_texture_.uniform())
+    throw std::invalid_argument("Integrator: the sclera's image is not supported with its subsurface scattering");
   face_first_test_ = settings.skip_empty_pixels && settings.environment.black() && tracer.has_face();
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
@@ -174,7 +178,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
     switch (row.shading) {
       case Shading::emitter: {
         const double emitted = led_radiance(leds_[hit->led_index], -d);
-        if (st.camera_chain) {
+        if (st.camera_chain || st.led_not_sampled) {
           radiance += beta * emitted;
         } else if (!st.specular_since_diffuse && st.last_bsdf_pdf > 0.0) {
           // Found by BSDF sampling from a diffuse point; next-event estimation samples the
@@ -201,6 +205,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
           const auto refracted = refract(d, n, 1.0 / n_eye);
           if (st.camera_chain && st.splits < max_splits) {
             PathState both = st;
+            both.led_not_sampled = false;
             ++both.splits;
             ++both.events;
             radiance += trace(hit->point, reflected, beta * f, both, rng);
@@ -212,6 +217,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
             return radiance + trace(hit->point, *refracted, beta * (1.0 - f) / (n_eye * n_eye), both, rng);
           }
           if (!st.camera_chain) st.specular_since_diffuse = true;
+          st.led_not_sampled = false;
           if (!refracted || rng.next_double() < f) {
             d = reflected;
           } else {
@@ -225,6 +231,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
           const auto refracted = refract(d, -n, n_eye);
           const double f = refracted ? fresnel_dielectric(refracted->dot(n), 1.0, materials_.tear_film_index) : 1.0;
           if (!st.camera_chain) st.specular_since_diffuse = true;
+          st.led_not_sampled = false;
           if (!refracted || rng.next_double() < f) {
             d = reflected;
           } else {
@@ -314,6 +321,7 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   PathState spec = st;
   ++spec.events;
   if (!st.camera_chain) spec.specular_since_diffuse = true;
+  spec.led_not_sampled = false;
   if (f == 0.0) {
     // No coat (skin): nothing to reflect.
   } else if (st.camera_chain && st.splits < max_splits) {
@@ -327,6 +335,9 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   if (!st.shade_diffuse) return radiance;
   if (st.camera_chain) st.roulette_scale = st.shading_weight;
   const double beta_d = beta * diffuse_scale * (st.camera_chain ? st.shading_weight : 1.0);
+  // The sclera as a scattering medium: what the coat transmits walks in it.
+  if (sclera_medium_ && row.surface == Surface::sclera)
+    return radiance + shade_subsurface(hit, d, beta_d * (1.0 - f), st, rng);
 
   // Next-event estimation: each LED by the solid angle of its sphere, MIS with the BSDF.
   const bool bounce_follows = st.bounces + 1 <= settings_.max_bounces;
@@ -353,6 +364,56 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
+}
+
+double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double beta, PathState st,
+                                    core::Pcg32& rng) const {
+  const ScatteringMedium& medium = *sclera_medium_;
+  const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
+  const auto& g = eye.geometry();
+  const double coat_index = materials_.tear_film_index;
+  const ScleraShell shell{eye.eyeball_centre_world(), g.eyeball_radius_mm,
+                          g.eyeball_radius_mm - materials_.sclera_scattering.thickness_mm, eye.cornea_centre_world(),
+                          g.cornea_radius_mm};
+  const Vec3& n = hit.normal;
+  // Into the medium by Snell's law at its index (from air: always refracts). Radiance / n^2
+  // entering and n^2 leaving cancel: the walk carries the outside radiance's scale.
+  const auto inward = refract(d, n, 1.0 / medium.index);
+  if (!inward) return 0.0;
+  const bool next_event = settings_.subsurface_next_event;
+  double radiance = 0.0;
+  // The LEDs at each scattering vertex, by manifold NEE through the surface; evaluated with
+  // probability min(1, exp(1 - mu_t depth)) and weighted by its inverse (its value falls at
+  // least as exp(-mu_t depth): unbiased, and deep vertices rarely pay for it).
+  const double mu_t = medium.extinction_per_mm();
+  auto at_scatter = [&](const Vec3& v, const Vec3& w_in, double weight) {
+    if (!next_event || leds_.empty()) return;
+    const double q = std::min(1.0, std::exp(1.0 - mu_t * shell.depth_mm(v)));
+    if (q < 1.0 && rng.next_double() >= q) return;
+    for (std::size_t j = 0; j < leds_.size(); ++j) {
+      const Vec2 u(rng.next_double(), rng.next_double());
+      radiance += beta * weight / q *
+                  led_through_sclera(shell, medium, coat_index, leds_[j], static_cast<int>(j), tracer_, v, w_in, u,
+                                     st.instant);
+    }
+  };
+  const WalkEnd end = random_walk(medium, coat_index, shell, hit.point, *inward, rng, at_scatter);
+  // The path goes on from where the walk left, as from a diffuse vertex.
+  if (!end.exited || st.bounces + 1 > settings_.max_bounces) return radiance;
+  double next_beta = beta * end.weight;
+  if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
+  PathState next = st;
+  next.camera_chain = false;
+  // An LED met straight after a single refraction out of the last scattering vertex was
+  // sampled by the NEE there; after a reflection at the surface (or without NEE) it was not.
+  next.led_not_sampled = end.reflected || !next_event;
+  next.specular_since_diffuse = !next.led_not_sampled;
+  next.last_bsdf_pdf = 0.0;
+  next.last_point = end.point;
+  next.inside = false;
+  ++next.bounces;
+  ++next.events;
+  return radiance + trace(end.point, end.direction, next_beta, next, rng);
 }
 
 double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double beta, PathState st,
@@ -452,6 +513,7 @@ double Integrator::diffuse_bounce(const Vec3& point, const Vec3& n, const Vec3& 
   next.camera_chain = false;
   next.specular_since_diffuse = false;
   next.last_bsdf_pdf = cosine_hemisphere_pdf(local.z());
+  next.led_not_sampled = false;
   next.last_point = point;
   next.inside = inside;
   ++next.bounces;

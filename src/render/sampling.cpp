@@ -1,6 +1,7 @@
 // Sampling routines (see sampling.hpp for the references and densities).
 #include "eyeray/render/sampling.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace eyeray::render {
@@ -52,6 +53,29 @@ Vec3 sample_uniform_cone(const Vec2& u, double cos_max) {
 Vec3 sample_power_cosine(const Vec2& u, double exponent) {
   // CDF of cos(theta) under (m + 1) cos^m: P(cos <= c) = 1 - c^(m+1), inverted.
   const double cos_theta = std::pow(1.0 - u.x(), 1.0 / (exponent + 1.0));
+  const double sin_theta = std::sqrt(std::max(0.0, 1.0 - cos_theta * cos_theta));
+  const double phi = 2.0 * core::pi * u.y();
+  return {sin_theta * std::cos(phi), sin_theta * std::sin(phi), cos_theta};
+}
+
+double henyey_greenstein(double cos_theta, double g) {
+  const double denom = 1.0 + g * g - 2.0 * g * cos_theta;
+  return (1.0 - g * g) / (4.0 * core::pi * denom * std::sqrt(denom));
+}
+
+Vec3 sample_henyey_greenstein(const Vec2& u, double g) {
+  // P(cos <= c) = (1 - g^2) / (2 g) (1 / sqrt(1 + g^2 - 2 g c) - 1 / (1 + g)), inverted:
+  //   c = (1 + g^2 - ((1 - g^2) / (1 + g - 2 g xi))^2) / (2 g),  xi uniform;
+  // for |g| < 1e-9 the isotropic c = 1 - 2 xi (the formula divides by g; the densities
+  // differ there by less than 3 |g| relative).
+  double cos_theta;
+  if (std::abs(g) < 1e-9) {
+    cos_theta = 1.0 - 2.0 * u.x();
+  } else {
+    const double s = (1.0 - g * g) / (1.0 + g - 2.0 * g * u.x());
+    cos_theta = (1.0 + g * g - s * s) / (2.0 * g);
+  }
+  cos_theta = std::clamp(cos_theta, -1.0, 1.0);
   const double sin_theta = std::sqrt(std::max(0.0, 1.0 - cos_theta * cos_theta));
   const double phi = 2.0 * core::pi * u.y();
   return {sin_theta * std::cos(phi), sin_theta * std::sin(phi), cos_theta};

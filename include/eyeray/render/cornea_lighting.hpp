@@ -7,6 +7,8 @@
 // directions at the shading point, by ray differentials through the refraction.
 #pragma once
 
+#include <optional>
+
 #include "eyeray/core/math.hpp"
 #include "eyeray/model/eye.hpp"
 #include "eyeray/model/led.hpp"
@@ -19,6 +21,29 @@ namespace eyeray::render {
 /// from the LED): I(direction) / (pi a^2), so that the sphere's radiant intensity in any
 /// direction is the profile's.
 double led_radiance(const model::Led& led, const Vec3& direction);
+
+/// Jacobian |d w_x / d A_y| (sr per mm^2) of the refracted path x -> p -> y by ray
+/// differentials (Igehy, "Tracing ray differentials", SIGGRAPH 1999): x inside the sphere
+/// (centre k, radius r) of index n, p the refraction point on it, y on the LED sphere (centre
+/// c, radius a). Two orthonormal perturbations dw of the direction at x are carried to p,
+/// through Snell's law (n -> 1) and on to the LED sphere; the solid angle they span (1 sr per
+/// unit) over the area they span on the LED is the Jacobian, exact to first order (it holds
+/// the LED patch's foreshortening).
+double refraction_jacobian(const Vec3& x, const Vec3& p, const Vec3& y, const Vec3& k, double r, double n,
+                           const Vec3& c, double a);
+
+/// A point y = c + a n_y of an LED's sphere (centre c, radius a) from which light can reach
+/// a point inside the sphere (k, r) through it, drawn from u by a defensive mixture: with
+/// probability 0.99 uniformly in the LED's solid angle seen from `p0` (a point of the sphere
+/// near the expected refraction point), with 0.01 (1 without p0) uniformly on the LED's cap
+/// that can face any point of the sphere (k, r). `pdf_per_mm2`: the mixture's density at y.
+/// nullopt for a cone sample that grazes the silhouette in rounding.
+struct LedPoint {
+  Vec3 point, normal;
+  double pdf_per_mm2;
+};
+std::optional<LedPoint> sample_led_point(const Vec3& c, double a, const Vec3& k, double r, const Vec3* p0,
+                                         const core::Vec2& u);
 
 /// One-sample estimate of the irradiance (mW / mm^2) at a point x inside the anterior
 /// chamber, on a surface with unit normal n_x, from `led`, through the cornea (inside the

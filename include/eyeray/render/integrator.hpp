@@ -24,6 +24,7 @@
 #include "eyeray/render/materials.hpp"
 #include "eyeray/render/skin_detail.hpp"
 #include "eyeray/render/ray_tracer.hpp"
+#include "eyeray/render/subsurface.hpp"
 #include "eyeray/render/settings.hpp"
 
 namespace eyeray::render {
@@ -85,6 +86,11 @@ class Integrator {
   /// hair (coat index 1: no coat).
   double shade_coated_diffuse(const SurfaceHit& hit, const SurfaceRow& row, const core::Vec3& direction,
                               double throughput, PathState state, core::Pcg32& rng) const;
+  /// The light that the coat transmits into the sclera's medium at `hit` (from direction d,
+  /// throughput `beta` already times the coat's transmission): the random walk, the LEDs by
+  /// manifold NEE at its scattering vertices, and the path continued from where it leaves.
+  double shade_subsurface(const SurfaceHit& hit, const core::Vec3& d, double beta, PathState state,
+                          core::Pcg32& rng) const;
   /// A diffuse surface inside the cornea (iris, pupil), lit through it.
   double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double throughput, PathState state,
                               core::Pcg32& rng) const;
@@ -102,6 +108,7 @@ class Integrator {
   std::vector<IrisTexture> iris_textures_;  ///< per eye: the second draws its own procedural iris
   /// Per surface: its material where it is coated diffuse (the sclera, skin, hair).
   std::array<std::optional<CoatedDiffuse>, surface_count> coated_;
+  std::optional<ScatteringMedium> sclera_medium_;  ///< the sclera's medium, when its scattering is on
   ScleraTexture sclera_texture_;            ///< the sclera's image (uniform without one), shared by the eyes
   SkinDetail skin_detail_;
   bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)

@@ -15,9 +15,23 @@ namespace eyeray::render {
 /// Index of the tear film (air side of the cornea and sclera), after Patel & Tutchenko 2019.
 inline constexpr double tear_film_index_default = 1.337;
 
+/// The sclera as a subsurface-scattering medium under its coat (subsurface.hpp,
+/// docs/rendering.md); off: the Lambertian base. Coefficients per mm; chosen by appearance (no
+/// sclera coefficients at 850 nm were found: nir-optics.md section 2).
+struct ScleraScatteringParameters {
+  bool enabled = false;
+  double reduced_scattering_per_mm = 5.0;  ///< mu_s' = mu_s (1 - g): a transport mean free path of ~0.2 mm
+  /// mu_a; absent: derived from sclera_albedo (the diffusion reflectance of a thick medium)
+  std::optional<double> absorption_per_mm;
+  double anisotropy = 0.0;   ///< Henyey-Greenstein g
+  double index = 1.38;       ///< the tissue's refractive index under the tear film
+  double thickness_mm = 0.6; ///< over the absorbing uvea; at least the eyeball's radius: the whole ball
+};
+
 struct MaterialParameters {
   double tear_film_index = tear_film_index_default;
   double sclera_albedo = 0.42;  ///< a quarter darker than the skin, as in NIR images (appearance parameter)
+  ScleraScatteringParameters sclera_scattering;
   double iris_albedo = 0.35;
   /// The iris's pigmentation, 0 (very light, blue) to 1 (very dark brown): when given, it sets
   /// iris_albedo (iris_albedo_of_melanin) and the contrast of the pigmented features of the

@@ -1,8 +1,10 @@
 // Sampling routines of the renderer, each with its density, from two uniform numbers in
 // [0, 1)^2 (Pharr, Jakob & Humphreys, "Physically Based Rendering", 4th ed., ch. A.5):
 // the thin lens (concentric disc, Shirley & Chiu 1997), diffuse reflection (cosine-weighted
-// hemisphere), an emitting sphere by the solid angle it subtends (uniform cone), and an LED's
-// cos^m emission lobe. Local frames have +z along the axis of symmetry.
+// hemisphere), an emitting sphere by the solid angle it subtends (uniform cone), an LED's
+// cos^m emission lobe, and the Henyey-Greenstein phase function of a scattering medium
+// (Henyey & Greenstein, "Diffuse radiation in the galaxy", ApJ 93, 1941; inverted as in Pharr
+// et al. 4th ed., sec. 11.3.1). Local frames have +z along the axis of symmetry.
 #pragma once
 
 #include "eyeray/core/math.hpp"
@@ -34,6 +36,14 @@ Vec3 sample_power_cosine(const Vec2& u, double exponent);
 inline double power_cosine_pdf(double cos_theta, double exponent) {
   return cos_theta > 0.0 ? (exponent + 1.0) / (2.0 * core::pi) * std::pow(cos_theta, exponent) : 0.0;
 }
+
+/// The Henyey-Greenstein phase function (per steradian) of the cosine between the direction
+/// of propagation before and after scattering, anisotropy g in (-1, 1): (1 - g^2) / (4 pi
+/// (1 + g^2 - 2 g cos)^1.5); g = 0 is isotropic, g > 0 forward scattering.
+double henyey_greenstein(double cos_theta, double g);
+/// A direction scattered from propagation along +z, drawn with density henyey_greenstein
+/// (exactly: the inverse of its cumulative distribution in cos theta, uniform azimuth).
+Vec3 sample_henyey_greenstein(const Vec2& u, double g);
 
 /// A direction from `from` towards the sphere (centre, radius), uniform in the solid angle
 /// the sphere subtends there (the cone of its silhouette), as a world-frame unit vector; the

@@ -53,6 +53,10 @@ struct RenderSettings {
   /// Russian roulette (on faint branches, bounces and the pupil's faint MNEE). Off only to
   /// test that it is unbiased.
   bool russian_roulette = true;
+  /// The sclera's subsurface walk: next-event estimation of the LEDs at its scattering
+  /// vertices. Off only to test it against the walk alone (an LED met after the walk's exit
+  /// then counts in full).
+  bool subsurface_next_event = true;
 };
 
 }  // namespace eyeray::render

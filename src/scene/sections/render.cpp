@@ -52,6 +52,24 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   render::MaterialParameters& mp = scene.materials;
   mp.tear_film_index = m.number("tear_film_index", mp.tear_film_index, {1.0, 3.0});
   mp.sclera_albedo = m.number("sclera_albedo", mp.sclera_albedo, {0.0, 1.0});
+  {
+    // The sclera as a scattering medium (docs/rendering.md): its absorption is given, or
+    // derived from sclera_albedo; giving both would contradict.
+    ObjectReader ss = m.object("sclera_scattering");
+    auto& p = mp.sclera_scattering;
+    p.enabled = ss.boolean("enabled", p.enabled);
+    p.reduced_scattering_per_mm = ss.number("reduced_scattering_per_mm", p.reduced_scattering_per_mm, {0.0, 1000.0, true});
+    p.absorption_per_mm = ss.optional_number("absorption_per_mm", {0.0, 1000.0});
+    p.anisotropy = ss.number("anisotropy", p.anisotropy, {-0.95, 0.95});
+    p.index = ss.number("index", p.index, {1.0, 3.0});
+    p.thickness_mm = ss.number("thickness_mm", p.thickness_mm, {0.0, 100.0, true});
+    if (p.enabled && p.absorption_per_mm)
+      if (const Json* albedo = m.get("sclera_albedo"))
+        m.problems().add(m.path_of("sclera_albedo") + " = " + show(*albedo) + ": not allowed with " +
+                         ss.path_of("absorption_per_mm") + " = " + show_number(*p.absorption_per_mm) +
+                         " (with the scattering on, the medium's coefficients set the sclera's albedo); give one of them");
+    ss.finish();
+  }
   mp.iris_albedo = m.number("iris_albedo", mp.iris_albedo, {0.0, 1.0});
   // The iris's pigmentation sets its albedo (docs/rendering.md); an explicit albedo besides it
   // would contradict it.
@@ -162,6 +180,9 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   if (sclera_iris_px && !sclera)
     m.problems().add(m.path_of("sclera_image_iris_radius_px") + " = " + show_number(*sclera_iris_px) +
                      ": only allowed with sclera_image");
+  if (sclera && mp.sclera_scattering.enabled)
+    m.problems().add(m.path_of("sclera_image") + " = " + show(Json(*sclera)) + ": not allowed with " +
+                     m.path_of("sclera_scattering") + ".enabled = true (a textured medium is not modelled yet)");
   if (sclera) {
     if (auto png = read_image("sclera_image", *sclera)) {
       std::optional<double> radius_px = sclera_iris_px;
