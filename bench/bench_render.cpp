@@ -83,6 +83,22 @@ void BM_RenderNearEyeExample640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderNearEyeExample640x480)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
+// The same with the sclera's subsurface scattering on (render.materials.sclera_scattering,
+// its defaults): the random walk and the LEDs' manifold NEE at its vertices.
+void BM_RenderNearEyeExample640x480Subsurface(benchmark::State& state) {
+  auto s = example_scene();
+  s.render.samples_per_pixel = static_cast<int>(state.range(0));
+  s.materials.sclera_scattering.enabled = true;
+  const eyeray::render::RayTracer tracer(s.eye, s.leds);
+  const eyeray::render::Integrator integrator(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
+  for (auto _ : state) {
+    auto img = integrator.render();
+    benchmark::DoNotOptimize(img);
+  }
+  state.SetItemsProcessed(state.iterations() * 640 * 480 * state.range(0));
+}
+BENCHMARK(BM_RenderNearEyeExample640x480Subsurface)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
 // The near-eye example with the whole face (lids, lashes, periocular skin, caruncle), at its
 // own settings (8 shading samples, 4 bounces) and the given samples per pixel.
 void BM_RenderNearEyeFaceExample640x480(benchmark::State& state) {
