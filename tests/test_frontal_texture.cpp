@@ -11,6 +11,7 @@
 
 #include <sys/wait.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -53,11 +54,16 @@ render::FloatImage make_image(int width, int height, const std::function<double(
   return image;
 }
 
-/// A synthetic frontal eye: pupil, iris with fibres (spokes of random brightness), sclera.
+/// A synthetic frontal eye: pupil, iris with fibres (spokes of random brightness), sclera;
+/// centred at (cx, cy) px (default: the image's centre), darker towards the image's corners
+/// (as the seed's textures are) when `vignette`.
 render::FloatImage synthetic_eye(int size, double pupil_px, double iris_px, double pupil_value, double iris_value,
-                                 double sclera_value, double limbal_ring) {
+                                 double sclera_value, double limbal_ring, double cx = -1.0, double cy = -1.0,
+                                 bool vignette = false) {
+  if (cx < 0.0) cx = cy = 0.5 * size;
   return make_image(size, size, [=](double x, double y) {
-    const double dx = x - 0.5 * size, dy = y - 0.5 * size, r = std::hypot(dx, dy);
+    const double dx = x - cx, dy = y - cy, r = std::hypot(dx, dy);
+    if (vignette && std::hypot(x - 0.5 * size, y - 0.5 * size) > 0.45 * size) return 0.25;
     if (r < pupil_px) return pupil_value;
     if (r < iris_px) {
       const double phi = std::atan2(dy, dx);
@@ -126,6 +132,121 @@ TEST(FrontalTexture, RefusesImagesWithoutAPupilOrALimbus) {
   EXPECT_TRUE(std::get<render::DetectionFailure>(c).pupil);
 }
 
+TEST(FrontalTexture, DetectsAnOffCentrePupilWithinHalfAPixel) {
+  struct Case {
+    int size;
+    double cx, cy, pupil_px, iris_px, pupil_value, iris_value, sclera_value;
+    bool vignette;
+  };
+  // Off-centre by up to 20 px, as the seed's textures are (about 10 px there), with dark image
+  // corners (a dark blob that touches the border, which is not the pupil), light and dark
+  // irises, small and large images.
+  const Case cases[] = {
+      {512, 243.7, 268.2, 40.3, 150.0, 0.03, 0.55, 0.8, true},
+      {1024, 501.5, 505.6, 48.0, 165.0, 0.02, 0.6, 0.8, true},
+      {1024, 530.25, 490.8, 60.0, 170.0, 0.05, 0.3, 0.85, false},
+      {256, 120.4, 135.9, 18.0, 70.0, 0.04, 0.5, 0.75, true},
+  };
+  double worst_centre = 0.0, worst_radius = 0.0;
+  for (const Case& c : cases) {
+    const auto image = synthetic_eye(c.size, c.pupil_px, c.iris_px, c.pupil_value, c.iris_value, c.sclera_value, 0.0,
+                                     c.cx, c.cy, c.vignette);
+    const auto found = render::detect_frontal_centre(image);
+    ASSERT_TRUE(std::holds_alternative<Vec2>(found)) << std::get<render::DetectionFailure>(found).reason;
+    const Vec2 centre = std::get<Vec2>(found);
+    const double error = std::hypot(centre.x() - c.cx, centre.y() - c.cy);
+    EXPECT_LT(error, 0.5) << c.size << ": found (" << centre.x() << ", " << centre.y() << ")";
+    worst_centre = std::max(worst_centre, error);
+    // About the found centre the radii are found as for a centred image; about the image's
+    // centre they are not (the decentred edge is a ramp).
+    const auto radii = render::detect_frontal_radii(image, std::nullopt, std::nullopt, centre);
+    ASSERT_TRUE(std::holds_alternative<render::FrontalRadii>(radii)) << std::get<render::DetectionFailure>(radii).reason;
+    const auto r = std::get<render::FrontalRadii>(radii);
+    EXPECT_NEAR(r.pupil_radius_px, c.pupil_px, 1.0) << c.size;
+    EXPECT_NEAR(r.iris_radius_px, c.iris_px, 1.0) << c.size;
+    worst_radius = std::max({worst_radius, std::abs(r.pupil_radius_px - c.pupil_px), std::abs(r.iris_radius_px - c.iris_px)});
+  }
+  std::cout << "off-centre pupils: worst centre error " << worst_centre << " px, worst radius error " << worst_radius
+            << " px\n";
+  // No dark blob: refused with the pupil flag.
+  const auto uniform = make_image(200, 200, [](double, double) { return 0.6; });
+  const auto none = render::detect_frontal_centre(uniform);
+  ASSERT_TRUE(std::holds_alternative<render::DetectionFailure>(none));
+  EXPECT_TRUE(std::get<render::DetectionFailure>(none).pupil);
+  // Dark only at the border (a vignette, no pupil): refused.
+  const auto vignette = make_image(200, 200, [](double x, double y) { return std::hypot(x - 100, y - 100) > 90 ? 0.1 : 0.7; });
+  EXPECT_TRUE(std::holds_alternative<render::DetectionFailure>(render::detect_frontal_centre(vignette)));
+}
+
+TEST(FrontalTexture, ReadsRgbRgbaAndGrayAlphaPngsAsLuminance) {
+  TempDir dir;
+  const int w = 64, h = 48;
+  // Channels of known values; the expected luminance by the Rec. 709 weights, computed here.
+  auto channel = [](int x, int y, int c) { return static_cast<std::uint16_t>((x * 37 + y * 11 + c * 71) % 256); };
+  for (const int bits : {8, 16}) {
+    const int scale = bits == 8 ? 1 : 257;
+    for (const int channels : {1, 2, 3, 4}) {
+      std::vector<std::uint16_t> samples;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          for (int c = 0; c < channels; ++c)
+            samples.push_back(static_cast<std::uint16_t>(channel(x, y, c == 3 || (channels == 2 && c == 1) ? 3 : c) * scale));
+      const fs::path file = dir / ("image" + std::to_string(bits) + "_" + std::to_string(channels) + ".png");
+      eyeray::io::write_png_samples(file, w, h, bits, channels, samples);
+      const auto image = eyeray::io::read_png_luminance(file);
+      ASSERT_EQ(image.width, w);
+      ASSERT_EQ(image.height, h);
+      EXPECT_EQ(image.channels, channels);
+      double worst = 0.0;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const double expected = channels >= 3 ? (0.2126 * channel(x, y, 0) + 0.7152 * channel(x, y, 1) +
+                                                   0.0722 * channel(x, y, 2)) / 255.0
+                                                : channel(x, y, 0) / 255.0;
+          worst = std::max(worst, std::abs(image.pixels[static_cast<std::size_t>(y) * w + x] - expected));
+        }
+      EXPECT_LT(worst, 1e-6) << bits << " bits, " << channels << " channels";
+    }
+  }
+  // The gray reader still refuses colour.
+  EXPECT_THROW(eyeray::io::read_png_gray(dir / "image8_3.png"), std::runtime_error);
+
+  // A scene with an RGB (equal channels) and an RGBA frontal texture of an off-centre eye finds
+  // the same centre and radii as with the gray one.
+  const int size = 300;
+  const double cx = 141.3, cy = 158.6;
+  const auto eye = synthetic_eye(size, 25.0, 95.0, 0.03, 0.5, 0.8, 0.0, cx, cy, true);
+  std::vector<std::uint16_t> gray, rgb, rgba;
+  for (const float v : eye.pixels) {
+    const auto q = static_cast<std::uint16_t>(std::lround(v * 65535.0));
+    gray.push_back(q);
+    for (int c = 0; c < 3; ++c) rgb.push_back(q), rgba.push_back(q);
+    rgba.push_back(40000);
+  }
+  eyeray::io::write_png_gray(dir / "gray.png", size, size, 16, gray);
+  eyeray::io::write_png_samples(dir / "rgb.png", size, size, 16, 3, rgb);
+  eyeray::io::write_png_samples(dir / "rgba.png", size, size, 16, 4, rgba);
+  std::vector<scene::SceneDescription> found;
+  for (const char* name : {"gray.png", "rgb.png", "rgba.png"}) {
+    eyeray::test_support::write_text(dir / "scene.json", std::string(R"({"render": {"materials": {"iris_texture": "image", "iris_image": ")") +
+                                                             name + R"(", "iris_image_layout": "frontal", "sclera_image": ")" + name + R"("}}})");
+    found.push_back(scene::load_scene_file(dir / "scene.json"));
+    const auto& mp = found.back().materials;
+    ASSERT_TRUE(mp.iris_image_centre_px);
+    EXPECT_NEAR((*mp.iris_image_centre_px)[0], cx, 0.5) << name;
+    EXPECT_NEAR((*mp.iris_image_centre_px)[1], cy, 0.5) << name;
+    EXPECT_NEAR(mp.iris_image_pupil_radius_px, 25.0, 1.0) << name;
+    EXPECT_NEAR(mp.iris_image_iris_radius_px, 95.0, 1.0) << name;
+    // The sclera image, registered with the iris image, has its centre.
+    ASSERT_TRUE(mp.sclera_image_centre_px);
+    EXPECT_EQ(*mp.sclera_image_centre_px, *mp.iris_image_centre_px);
+  }
+  for (std::size_t k = 1; k < found.size(); ++k) {
+    EXPECT_NEAR((*found[k].materials.iris_image_centre_px)[0], (*found[0].materials.iris_image_centre_px)[0], 1e-4);
+    EXPECT_NEAR(found[k].materials.iris_image_pupil_radius_px, found[0].materials.iris_image_pupil_radius_px, 1e-4);
+  }
+}
+
 TEST(FrontalTexture, ImageXIsEyeXAndImageRowsDownAreEyeMinusY) {
   // Bright only in the image's upper right quadrant (x > W/2, y < H/2): the eye's +x, +y.
   const int size = 200;
@@ -139,6 +260,21 @@ TEST(FrontalTexture, ImageXIsEyeXAndImageRowsDownAreEyeMinusY) {
   m.iris_image_iris_radius_px = 80.0;
   const render::IrisTexture iris(m);
   const double upper_right = iris.relative_reflectance(0.5, pi / 4.0);
+  {
+    // Off-centre: with the pupil's centre at (130, 60) the quadrant seen from it is another.
+    render::MaterialParameters off = m;
+    off.iris_image_centre_px = std::array<double, 2>{130.0, 60.0};
+    off.iris_image_pupil_radius_px = 5.0;
+    off.iris_image_iris_radius_px = 20.0;
+    const render::IrisTexture shifted(off);
+    // At s = 0.5 (12.5 px from (130, 60)): all within the bright quadrant x > 100, y < 100,
+    // as is the whole annulus (so its mean, 1); about the image's centre half of it is dark.
+    for (const double phi : {0.0, pi / 2.0, pi, -pi / 2.0})
+      EXPECT_NEAR(shifted.relative_reflectance(0.5, phi), 1.0, 1e-9) << phi;
+    off.iris_image_centre_px.reset();
+    const render::IrisTexture centred(off);
+    EXPECT_GT(centred.relative_reflectance(0.5, 0.0), 5.0 * centred.relative_reflectance(0.5, pi));
+  }
   for (const double phi : {-pi / 4.0, 3.0 * pi / 4.0, -3.0 * pi / 4.0})
     EXPECT_GT(upper_right, 5.0 * iris.relative_reflectance(0.5, phi)) << phi;
   // At radius s = 0.5: image radius 20 + 0.5 (80 - 20) = 50 px; a ring image checks it.
@@ -162,6 +298,17 @@ TEST(FrontalTexture, ImageXIsEyeXAndImageRowsDownAreEyeMinusY) {
   // Beyond the image (x = 100 / k mm is its edge) and behind the equator: 1.
   EXPECT_EQ(sclera.relative_reflectance({100.0 / k + 0.1, 0.0, 1.0}), 1.0);
   EXPECT_EQ(sclera.relative_reflectance({7.0, 7.0, -1.0}), 1.0);
+  {
+    // Off-centre: a point on the axis reads the pupil's centre in the image, (60, 140) here:
+    // the image's dark lower left; 1 mm along eye +x and +y moves k px right and up.
+    render::MaterialParameters off = m;
+    off.sclera_image_centre_px = std::array<double, 2>{60.0, 140.0};
+    const render::ScleraTexture shifted(off, g);
+    const double dark = shifted.relative_reflectance({0.0, 0.0, 12.0});
+    EXPECT_LT(dark, 0.5);
+    // (60 + 50, 140 - 50) = (110, 90): the bright quadrant.
+    EXPECT_GT(shifted.relative_reflectance({50.0 / k, 50.0 / k, 5.0}), 5.0 * dark);
+  }
   // Mean 1 over the image's sclera (between the limbus's and the eyeball's radii).
   double sum = 0.0;
   int count = 0;
@@ -196,10 +343,11 @@ double spoke_darkness(double dx, double dy) {
   return dark;
 }
 
-render::FloatImage rings_and_spokes() {
+/// The texture, its pupil centred at (cx, cy) px.
+render::FloatImage rings_and_spokes(double cx, double cy) {
   const double ring_px = tex_pupil_px + ring_s * (tex_iris_px - tex_pupil_px);
   return make_image(tex_size, tex_size, [=](double x, double y) {
-    const double dx = x - 0.5 * tex_size, dy = y - 0.5 * tex_size, r = std::hypot(dx, dy);
+    const double dx = x - cx, dy = y - cy, r = std::hypot(dx, dy);
     if (r < tex_pupil_px) return 0.02;
     if (r > tex_iris_px) return 0.9;
     const double ring = std::exp(-0.5 * std::pow((r - ring_px) / 3.0, 2));
@@ -207,9 +355,11 @@ render::FloatImage rings_and_spokes() {
   });
 }
 
-TEST(FrontalTexture, RenderedRingsAndSpokesLieWhereTheTruthRefractsThem) {
+/// Renders the texture centred at (cx, cy) and checks its ring and spokes against the truth;
+/// `centre_key`: the scene's iris_image_centre_px entry ("" to have it detected).
+void check_rings_and_spokes(double cx, double cy, const std::string& centre_key) {
   TempDir dir;
-  const auto tex = rings_and_spokes();
+  const auto tex = rings_and_spokes(cx, cy);
   std::vector<std::uint16_t> pixels;
   for (const float v : tex.pixels) pixels.push_back(static_cast<std::uint16_t>(std::lround(v * 65535.0)));
   eyeray::io::write_png_gray(dir / "eye.png", tex_size, tex_size, 16, pixels);
@@ -220,8 +370,12 @@ TEST(FrontalTexture, RenderedRingsAndSpokesLieWhereTheTruthRefractsThem) {
     "leds": [{"position_mm": [16, 4, 80], "radius_mm": 0.5}],
     "render": {"samples_per_pixel": 24, "shading_samples_per_pixel": 0, "max_bounces": 1,
       "materials": {"iris_texture": "image", "iris_image": "eye.png", "iris_image_layout": "frontal",
-                    "iris_image_pupil_radius_px": 64, "iris_image_iris_radius_px": 192}}})");
-  const auto s = scene::build_scene(scene::load_scene_file(dir / "scene.json"));
+                    "iris_image_pupil_radius_px": 64, "iris_image_iris_radius_px": 192)" + centre_key + R"(}}})");
+  const auto description = scene::load_scene_file(dir / "scene.json");
+  ASSERT_TRUE(description.materials.iris_image_centre_px);
+  std::cout << "texture centre (" << cx << ", " << cy << "), used (" << (*description.materials.iris_image_centre_px)[0]
+            << ", " << (*description.materials.iris_image_centre_px)[1] << ")\n";
+  const auto s = scene::build_scene(description);
   const auto& g = s.eye.geometry();
   auto truth_px = [&](double r_mm, double phi) {
     const auto p = truth::image_through_cornea(s.camera, s.eye, {r_mm * std::cos(phi), r_mm * std::sin(phi), g.iris_plane_z_mm()});
@@ -308,6 +462,16 @@ TEST(FrontalTexture, RenderedRingsAndSpokesLieWhereTheTruthRefractsThem) {
   std::cout << "ring: worst " << worst_ring << " px over " << rays << " rays; spokes: worst " << worst_spoke << " px\n";
 }
 
+TEST(FrontalTexture, RenderedRingsAndSpokesLieWhereTheTruthRefractsThem) {
+  check_rings_and_spokes(0.5 * tex_size, 0.5 * tex_size, R"(, "iris_image_centre_px": [256, 256])");
+}
+
+TEST(FrontalTexture, RenderedRingsAndSpokesOfAnOffCentrePupilLieWhereTheTruthPutsThem) {
+  // The pupil 12.4 and 14.2 px off the image's centre (the seed's are about 10 px off), its
+  // centre detected.
+  check_rings_and_spokes(243.6, 270.2, "");
+}
+
 // ---- refusals -----------------------------------------------------------------------------
 
 std::vector<std::string> refusal(const fs::path& dir, const std::string& materials) {
@@ -356,7 +520,7 @@ TEST(FrontalTexture, BadInputIsRefusedNamingFieldValueAndRule) {
   EXPECT_TRUE(has_message(m, p + "iris_image_iris_radius_px = 150.0: must be at most 100.0 (half the smaller side of " + p +
                                  "iris_image, 200 x 200 px)")) << all(m);
   m = refusal(dir.path(), R"({"iris_texture": "image", "iris_image": "flat.png", "iris_image_layout": "frontal"})");
-  EXPECT_TRUE(has_message(m, p + "iris_image_pupil_radius_px: cannot be detected in iris_image = \"flat.png\": ")) << all(m);
+  EXPECT_TRUE(has_message(m, p + "iris_image_centre_px: cannot be detected in iris_image = \"flat.png\": no dark pupil")) << all(m);
   m = refusal(dir.path(), R"({"iris_texture": "image", "iris_image": "broken.png", "iris_image_layout": "frontal"})");
   EXPECT_TRUE(has_message(m, p + "iris_image = \"broken.png\": cannot be read: ")) << all(m);
   m = refusal(dir.path(), R"({"iris_texture": "image", "iris_image": "eye.png", "iris_image_pupil_radius_px": 20})");
@@ -397,7 +561,7 @@ TEST(FrontalTexture, BadInputIsRefusedNamingFieldValueAndRule) {
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 2);
   EXPECT_TRUE(!fs::exists(out) || fs::is_empty(out));
-  EXPECT_NE(eyeray::test_support::read_text(dir / "err.txt").find("iris_image_pupil_radius_px: cannot be detected"),
+  EXPECT_NE(eyeray::test_support::read_text(dir / "err.txt").find("iris_image_centre_px: cannot be detected"),
             std::string::npos);
 }
 

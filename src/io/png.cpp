@@ -1,10 +1,12 @@
-// Grayscale PNG writing and reading with libpng's low-level API. No colour-space chunk
-// (sRGB, gAMA, cHRM) is written, for 8 and 16 bits alike: the stored values are the values
-// given, and a reader applies no transfer function to them.
+// Grayscale PNG writing and reading with libpng's low-level API, and reading gray + alpha, RGB
+// and RGBA PNGs as luminance (Rec. 709 weights of the stored values; ITU-R BT.709-6). No
+// colour-space chunk (sRGB, gAMA, cHRM) is written, for 8 and 16 bits alike: the stored values
+// are the values given, and a reader applies no transfer function to them.
 #include "eyeray/io/png.hpp"
 
 #include <png.h>
 
+#include <algorithm>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -81,6 +83,31 @@ void write_png_gray(const WriteTarget& path, int width, int height, int bits,
   encode_and_write(path, width, height, bits, PNG_COLOR_TYPE_GRAY, rows, bytes_per_sample);
 }
 
+void write_png_samples(const WriteTarget& path, int width, int height, int bits, int channels,
+                       std::span<const std::uint16_t> samples) {
+  if (bits != 8 && bits != 16) throw std::invalid_argument("write_png_samples: bits must be 8 or 16");
+  if (channels < 1 || channels > 4) throw std::invalid_argument("write_png_samples: 1 to 4 channels");
+  if (width <= 0 || height <= 0 ||
+      samples.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * channels)
+    throw std::invalid_argument("write_png_samples: sample count does not match the size");
+  const std::uint16_t max_value = static_cast<std::uint16_t>((1u << bits) - 1u);
+  const int bytes_per_sample = bits / 8;
+  std::vector<std::uint8_t> rows(samples.size() * bytes_per_sample);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (samples[i] > max_value)
+      throw std::invalid_argument("write_png_samples: value " + std::to_string(samples[i]) + " exceeds " +
+                                  std::to_string(max_value) + " for " + std::to_string(bits) + " bits");
+    if (bits == 8) {
+      rows[i] = static_cast<std::uint8_t>(samples[i]);
+    } else {
+      rows[2 * i] = static_cast<std::uint8_t>(samples[i] >> 8);
+      rows[2 * i + 1] = static_cast<std::uint8_t>(samples[i] & 0xFF);
+    }
+  }
+  const int types[4] = {PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB, PNG_COLOR_TYPE_RGB_ALPHA};
+  encode_and_write(path, width, height, bits, types[channels - 1], rows, bytes_per_sample * channels);
+}
+
 void write_png_rgb(const WriteTarget& path, int width, int height,
                    std::span<const std::uint8_t> rgb) {
   if (width <= 0 || height <= 0 ||
@@ -103,6 +130,8 @@ struct PngDecode {
   png_structp png = nullptr;
   png_infop info = nullptr;
   char error[256] = {};  ///< libpng's message, or ours
+  bool colour = false;  ///< gray + alpha, RGB and RGBA allowed too
+  int channels = 1;
   GrayImage image;
   std::vector<std::uint8_t> data;
   std::vector<png_bytep> rows;
@@ -149,9 +178,10 @@ std::string chunks_outside_the_file(const std::vector<std::uint8_t>& bytes) {
   return "";
 }
 
-/// Decodes d->file into d->image; false with d->error set when libpng or a check refuses it.
-/// No C++ object lives in this frame (see PngDecode).
-bool decode_gray(PngDecode* d) {
+/// Decodes d->file into d->image (its size and depth) and d->data (the rows, d->channels samples
+/// a pixel); false with d->error set when libpng or a check refuses it. No C++ object lives in
+/// this frame (see PngDecode).
+bool decode(PngDecode* d) {
   if (setjmp(png_jmpbuf(d->png))) return false;
   png_set_read_fn(d->png, d, read_from_memory);
   // libpng's own limits too: on the header's size and on ancillary chunks' memory.
@@ -159,14 +189,27 @@ bool decode_gray(PngDecode* d) {
                       static_cast<png_uint_32>(d->limits.max_side_px));
   png_set_chunk_malloc_max(d->png, 1u << 20);
   png_read_info(d->png, d->info);
-  if (png_get_color_type(d->png, d->info) != PNG_COLOR_TYPE_GRAY) refuse(d, "not a grayscale PNG");
+  const int colour_type = png_get_color_type(d->png, d->info);
+  if (!d->colour && colour_type != PNG_COLOR_TYPE_GRAY) refuse(d, "not a grayscale PNG");
+  if (d->colour && colour_type != PNG_COLOR_TYPE_GRAY && colour_type != PNG_COLOR_TYPE_GRAY_ALPHA &&
+      colour_type != PNG_COLOR_TYPE_RGB && colour_type != PNG_COLOR_TYPE_RGB_ALPHA)
+    refuse(d, "not a gray, gray + alpha, RGB or RGBA PNG (a palette image: convert it)");
+  d->channels = png_get_channels(d->png, d->info);
+  if (d->channels < 1 || d->channels > 4) refuse(d, "an unexpected number of channels");
   const png_uint_32 width = png_get_image_width(d->png, d->info), height = png_get_image_height(d->png, d->info);
   const int bits = png_get_bit_depth(d->png, d->info);
-  if (bits != 8 && bits != 16) refuse(d, "only 8- and 16-bit grayscale is read");
+  if (bits != 8 && bits != 16)
+    refuse(d, d->colour ? "only 8- and 16-bit samples are read" : "only 8- and 16-bit grayscale is read");
   // The size, checked from the header before anything is decoded.
   if (static_cast<std::uint64_t>(width) * height > d->limits.max_pixels) {
     std::snprintf(d->error, sizeof d->error, "%u x %u pixels: more than the %llu pixels a PNG may have here", width,
                   height, static_cast<unsigned long long>(d->limits.max_pixels));
+    return false;
+  }
+  const std::uint64_t decoded_bytes = static_cast<std::uint64_t>(width) * height * (bits / 8) * d->channels;
+  if (decoded_bytes > d->limits.max_decoded_bytes) {
+    std::snprintf(d->error, sizeof d->error, "%u x %u pixels of %d channels at %d bits: more than the %llu decoded bytes a PNG may have here",
+                  width, height, d->channels, bits, static_cast<unsigned long long>(d->limits.max_decoded_bytes));
     return false;
   }
   d->image.width = static_cast<int>(width);
@@ -175,7 +218,8 @@ bool decode_gray(PngDecode* d) {
   // The whole image at once, so that interlaced files (Adam7) are assembled by libpng.
   png_set_interlace_handling(d->png);
   png_read_update_info(d->png, d->info);
-  const std::size_t stride = static_cast<std::size_t>(width) * static_cast<std::size_t>(bits / 8);
+  const std::size_t stride =
+      static_cast<std::size_t>(width) * static_cast<std::size_t>(bits / 8) * static_cast<std::size_t>(d->channels);
   d->data.resize(stride * height);
   d->rows.resize(height);
   for (png_uint_32 y = 0; y < height; ++y) d->rows[y] = d->data.data() + y * stride;
@@ -186,12 +230,14 @@ bool decode_gray(PngDecode* d) {
 
 }  // namespace
 
-GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& limits) {
+namespace {
+
+/// Reads and decodes a whole file into `d` (see decode); throws with the file's name and why.
+void read_and_decode(const std::filesystem::path& path, const PngReadLimits& limits, PngDecode& d) {
   // The whole file first (a regular file only, of bounded size: no FIFO, device or directory).
   const std::vector<std::uint8_t> bytes = read_regular_file(path, limits.max_file_bytes);
   if (const std::string why = chunks_outside_the_file(bytes); !why.empty())
     throw std::runtime_error(path.string() + ": " + why);
-  PngDecode d;
   d.file = &bytes;
   d.limits = limits;
   d.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &d, on_png_error, on_png_warning);
@@ -208,17 +254,54 @@ GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& 
   bool ok = false;
   {
     const Release release{d};
-    ok = decode_gray(&d);
+    ok = decode(&d);
   }
+  d.file = nullptr;
   if (!ok) throw std::runtime_error(path.string() + ": " + d.error);
+}
+
+/// Sample c of pixel x of a decoded row.
+unsigned sample(const PngDecode& d, const std::uint8_t* row, int x, int c) {
+  const std::size_t i = static_cast<std::size_t>(x) * d.channels + c;
+  return d.image.bits == 8 ? row[i] : static_cast<unsigned>((row[2 * i] << 8) | row[2 * i + 1]);
+}
+
+}  // namespace
+
+GrayImage read_png_gray(const std::filesystem::path& path, const PngReadLimits& limits) {
+  PngDecode d;
+  read_and_decode(path, limits, d);
   GrayImage out = std::move(d.image);
   const std::size_t count = static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height);
   out.pixels.resize(count);
   for (int y = 0; y < out.height; ++y) {
     const std::uint8_t* row = d.rows[static_cast<std::size_t>(y)];
     for (int x = 0; x < out.width; ++x)
-      out.pixels[static_cast<std::size_t>(y) * out.width + x] =
-          out.bits == 8 ? row[x] : static_cast<std::uint16_t>((row[2 * x] << 8) | row[2 * x + 1]);
+      out.pixels[static_cast<std::size_t>(y) * out.width + x] = static_cast<std::uint16_t>(sample(d, row, x, 0));
+  }
+  return out;
+}
+
+LuminanceImage read_png_luminance(const std::filesystem::path& path, const PngReadLimits& limits) {
+  PngDecode d;
+  d.colour = true;
+  read_and_decode(path, limits, d);
+  LuminanceImage out;
+  out.width = d.image.width;
+  out.height = d.image.height;
+  out.bits = d.image.bits;
+  out.channels = d.channels;
+  const double full = (1u << out.bits) - 1u;
+  const bool rgb = d.channels >= 3;  // RGB or RGBA; else gray or gray + alpha (alpha ignored)
+  out.pixels.resize(static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height));
+  for (int y = 0; y < out.height; ++y) {
+    const std::uint8_t* row = d.rows[static_cast<std::size_t>(y)];
+    for (int x = 0; x < out.width; ++x) {
+      const double value = rgb ? luminance_weights[0] * sample(d, row, x, 0) + luminance_weights[1] * sample(d, row, x, 1) +
+                                     luminance_weights[2] * sample(d, row, x, 2)
+                               : static_cast<double>(sample(d, row, x, 0));
+      out.pixels[static_cast<std::size_t>(y) * out.width + x] = static_cast<float>(std::min(1.0, value / full));
+    }
   }
   return out;
 }

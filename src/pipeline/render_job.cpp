@@ -257,7 +257,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
           {"seed", scene.materials.skin_detail.seed}}},
         {"iris_texture", scene.materials.iris_texture},
         {"iris_texture_seed", scene.materials.iris_texture_seed},
-        // A frontal image's radii as used (given or detected), and the sclera image's scale.
+        // A frontal image's radii and pupil centre as used (given or detected), the sclera image's scale and centre.
         {"iris_image_layout", scene.materials.iris_image_layout},
         {"iris_image_pupil_radius_px", scene.materials.iris_image_layout == "frontal"
                                            ? nlohmann::json(scene.materials.iris_image_pupil_radius_px)
@@ -265,6 +265,12 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
         {"iris_image_iris_radius_px", scene.materials.iris_image_layout == "frontal"
                                           ? nlohmann::json(scene.materials.iris_image_iris_radius_px)
                                           : nlohmann::json(nullptr)},
+        {"iris_image_centre_px", scene.materials.iris_image_layout == "frontal" && scene.materials.iris_image_centre_px
+                                     ? nlohmann::json(*scene.materials.iris_image_centre_px)
+                                     : nlohmann::json(nullptr)},
+        {"sclera_image_centre_px", !scene.materials.sclera_image.empty() && scene.materials.sclera_image_centre_px
+                                       ? nlohmann::json(*scene.materials.sclera_image_centre_px)
+                                       : nlohmann::json(nullptr)},
         {"sclera_image_iris_radius_px", scene.materials.sclera_image.empty()
                                             ? nlohmann::json(nullptr)
                                             : nlohmann::json(scene.materials.sclera_image_iris_radius_px)}}},

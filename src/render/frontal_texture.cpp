@@ -1,9 +1,14 @@
-// Frontal eyeball textures (see frontal_texture.hpp): bilinear lookup, the radial profile and
-// the detection of the pupil's and the iris's edges in it.
+// Frontal eyeball textures (see frontal_texture.hpp): bilinear lookup, the radial profile, the
+// detection of the pupil's centre (dark blob, then a circle fitted to its edge: Kasa, "A
+// circle fitting procedure and its error analysis", IEEE Trans. Instrum. Meas. 25, 1976) and
+// of the pupil's and the iris's edges in the profile.
 #include "eyeray/render/frontal_texture.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+
+#include <Eigen/Dense>
 
 namespace eyeray::render {
 
@@ -17,14 +22,14 @@ double bilinear_clamped(const FloatImage& image, double x, double y) {
   return a + ty * (b - a);
 }
 
-std::vector<double> radial_profile(const FloatImage& image, double step_px, int count) {
+std::vector<double> radial_profile(const FloatImage& image, const core::Vec2& centre_px, double step_px, int count) {
   std::vector<double> profile(static_cast<std::size_t>(std::max(count, 0)));
   for (int k = 0; k < count; ++k) {
     const double r = k * step_px;
     const int n = std::max(64, static_cast<int>(std::ceil(2.0 * core::pi * r)));
     double sum = 0.0;
     for (int a = 0; a < n; ++a) {
-      const core::Vec2 p = frontal_image_point(image, r, 2.0 * core::pi * (a + 0.5) / n);
+      const core::Vec2 p = frontal_image_point(centre_px, r, 2.0 * core::pi * (a + 0.5) / n);
       sum += bilinear_clamped(image, p.x(), p.y());
     }
     profile[static_cast<std::size_t>(k)] = sum / n;
@@ -59,12 +64,136 @@ double refined(const F& f, int k) {
 
 }  // namespace
 
+std::variant<core::Vec2, DetectionFailure> detect_frontal_centre(const FloatImage& image) {
+  const int w = image.width, h = image.height;
+  if (w < 8 || h < 8 || image.pixels.size() != static_cast<std::size_t>(w) * h)
+    return DetectionFailure{true, "the image is too small to hold a pupil"};
+  std::vector<float> sorted = image.pixels;
+  const auto middle = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
+  std::nth_element(sorted.begin(), middle, sorted.end());
+  const double median = *middle;
+  const double darkest = *std::min_element(image.pixels.begin(), image.pixels.end());
+  if (median - darkest < min_pupil_rise)
+    return DetectionFailure{true, "no dark pupil: the image's median is less than " + std::to_string(min_pupil_rise) +
+                                      " of full scale above its darkest value"};
+  // A quarter of the way from the darkest value to the median: below a dark iris's crypts and
+  // fibres, above an antialiased pupil's inside.
+  const double threshold = darkest + 0.25 * (median - darkest);
+  // The largest 4-connected blob below the threshold that does not touch the border.
+  std::vector<int> component(image.pixels.size(), -1);
+  std::size_t best_size = 0;
+  double best_x = 0.0, best_y = 0.0;
+  std::deque<int> queue;
+  int label = 0;
+  for (int start = 0; start < w * h; ++start) {
+    if (component[static_cast<std::size_t>(start)] >= 0 || image.pixels[static_cast<std::size_t>(start)] >= threshold)
+      continue;
+    std::size_t size = 0;
+    double sx = 0.0, sy = 0.0;
+    bool border = false;
+    component[static_cast<std::size_t>(start)] = label;
+    queue.assign(1, start);
+    while (!queue.empty()) {
+      const int k = queue.front();
+      queue.pop_front();
+      const int x = k % w, y = k / w;
+      ++size;
+      sx += x + 0.5;
+      sy += y + 0.5;
+      border = border || x == 0 || y == 0 || x == w - 1 || y == h - 1;
+      for (const auto [dx, dy] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+        const std::size_t n = static_cast<std::size_t>(ny) * w + nx;
+        if (component[n] >= 0 || image.pixels[n] >= threshold) continue;
+        component[n] = label;
+        queue.push_back(static_cast<int>(n));
+      }
+    }
+    ++label;
+    if (!border && size > best_size) {
+      best_size = size;
+      best_x = sx / size;
+      best_y = sy / size;
+    }
+  }
+  if (best_size < 4)
+    return DetectionFailure{true, "no dark blob (below a quarter of the way from the darkest value to the median) "
+                                  "clear of the image's border"};
+  core::Vec2 centre(best_x, best_y);
+  double reach_px = 2.0 * std::sqrt(best_size / core::pi) + 2.0;
+  // Refinement: along rays from the estimate, the first rise through the threshold (the
+  // pupil's edge: any level gives a circle concentric with a round edge); the points far from
+  // their median radius (a dark crypt or spoke joined to the pupil) left out; a circle
+  // fitted through the rest gives the centre.
+  constexpr int rays = 90;
+  for (int iteration = 0; iteration < 3; ++iteration) {
+    std::vector<core::Vec2> points;
+    std::vector<double> radii;
+    for (int a = 0; a < rays; ++a) {
+      const double phi = 2.0 * core::pi * a / rays;
+      double previous_r = 0.0;
+      core::Vec2 p = frontal_image_point(centre, 0.0, phi);
+      double previous = bilinear_clamped(image, p.x(), p.y());
+      for (double r = 0.25; r <= reach_px; r += 0.25) {
+        p = frontal_image_point(centre, r, phi);
+        const double v = bilinear_clamped(image, p.x(), p.y());
+        if (previous < threshold && v >= threshold) {
+          const double crossing = previous_r + 0.25 * (threshold - previous) / (v - previous);
+          points.push_back(frontal_image_point(centre, crossing, phi));
+          radii.push_back(crossing);
+          break;
+        }
+        previous = v;
+        previous_r = r;
+      }
+    }
+    if (static_cast<int>(points.size()) < rays / 2)
+      return DetectionFailure{true, "the dark blob's edge was found on only " + std::to_string(points.size()) + " of " +
+                                        std::to_string(rays) + " rays"};
+    auto median_of = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    const double median_radius = median_of(radii);
+    std::vector<double> deviations;
+    for (const double r : radii) deviations.push_back(std::abs(r - median_radius));
+    // 3 robust standard deviations (1.4826 MAD), at least 0.5 px.
+    const double tolerance = std::max(0.5, 3.0 * 1.4826 * median_of(deviations));
+    Eigen::MatrixXd a_matrix(points.size(), 3);
+    Eigen::VectorXd b_vector(points.size());
+    int used = 0;
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      if (std::abs(radii[k] - median_radius) > tolerance) continue;
+      const core::Vec2& q = points[k];
+      a_matrix.row(used) << q.x(), q.y(), 1.0;
+      b_vector(used) = -(q.x() * q.x() + q.y() * q.y());
+      ++used;
+    }
+    if (used < rays / 2)
+      return DetectionFailure{true, "the dark blob's edge is round on only " + std::to_string(used) + " of " +
+                                        std::to_string(rays) + " rays"};
+    // x^2 + y^2 + D x + E y + F = 0: centre (-D / 2, -E / 2).
+    const Eigen::Vector3d c = a_matrix.topRows(used).colPivHouseholderQr().solve(b_vector.head(used));
+    centre = core::Vec2(-0.5 * c(0), -0.5 * c(1));
+    reach_px = std::max(reach_px, 2.0 * median_radius + 2.0);
+    if (!(centre.x() > 0.0 && centre.y() > 0.0 && centre.x() < w && centre.y() < h))
+      return DetectionFailure{true, "the circle through the dark blob's edge is centred outside the image"};
+  }
+  return centre;
+}
+
 std::variant<FrontalRadii, DetectionFailure> detect_frontal_radii(const FloatImage& image,
                                                                    std::optional<double> pupil_radius_px,
-                                                                   std::optional<double> iris_radius_px) {
-  const double max_radius_px = 0.5 * std::min(image.width, image.height) - 0.5;
+                                                                   std::optional<double> iris_radius_px,
+                                                                   std::optional<core::Vec2> centre_px) {
+  const core::Vec2 centre = centre_px.value_or(image_centre_px(image));
+  const double max_radius_px =
+      std::min({centre.x(), centre.y(), image.width - centre.x(), image.height - centre.y()}) - 0.5;
+  if (!(max_radius_px > 4.0 * step_px))
+    return DetectionFailure{true, "the pupil's centre lies at the image's border"};
   const int count = static_cast<int>(std::floor(max_radius_px / step_px)) + 1;
-  const std::vector<double> raw = radial_profile(image, step_px, count);
+  const std::vector<double> raw = radial_profile(image, centre, step_px, count);
   // Gaussian smoothing (sigma 1 px), the profile clamped at its ends.
   const int half = static_cast<int>(std::ceil(3.0 * sigma_px / step_px));
   std::vector<double> smooth(raw.size());

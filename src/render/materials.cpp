@@ -76,6 +76,9 @@ IrisTexture::IrisTexture(const MaterialParameters& params) {
     throw std::invalid_argument("IrisTexture: image size does not match its pixels");
   if (params.iris_image_layout == "frontal") {
     frontal_ = {width_, height_, params.iris_image};
+    centre_px_ = params.iris_image_centre_px
+                     ? core::Vec2((*params.iris_image_centre_px)[0], (*params.iris_image_centre_px)[1])
+                     : image_centre_px(frontal_);
     pupil_radius_px_ = params.iris_image_pupil_radius_px;
     iris_radius_px_ = params.iris_image_iris_radius_px;
     if (!(pupil_radius_px_ > 0.0 && iris_radius_px_ > pupil_radius_px_))
@@ -87,7 +90,7 @@ IrisTexture::IrisTexture(const MaterialParameters& params) {
     for (int i = 0; i < ns; ++i)
       for (int j = 0; j < nphi; ++j) {
         const double r = pupil_radius_px_ + (i + 0.5) / ns * (iris_radius_px_ - pupil_radius_px_);
-        const core::Vec2 p = frontal_image_point(frontal_, r, 2.0 * core::pi * (j + 0.5) / nphi);
+        const core::Vec2 p = frontal_image_point(centre_px_, r, 2.0 * core::pi * (j + 0.5) / nphi);
         sum += bilinear_clamped(frontal_, p.x(), p.y());
       }
     const double mean = sum / (static_cast<double>(ns) * nphi);
@@ -109,7 +112,7 @@ double IrisTexture::relative_reflectance(double s, double phi) const {
   if (procedural_) return procedural_->relative_reflectance(s, phi);
   if (!frontal_.pixels.empty()) {
     const double r = pupil_radius_px_ + std::clamp(s, 0.0, 1.0) * (iris_radius_px_ - pupil_radius_px_);
-    const core::Vec2 p = frontal_image_point(frontal_, r, phi);
+    const core::Vec2 p = frontal_image_point(centre_px_, r, phi);
     return frontal_scale_ * bilinear_clamped(frontal_, p.x(), p.y());
   }
   // Bilinear, periodic in angle, clamped in radius; texel centres at (i + 0.5) / size.
@@ -136,13 +139,16 @@ ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeG
       !(params.sclera_image_iris_radius_px > 0.0))
     throw std::invalid_argument("ScleraTexture: image size does not match its pixels, or no iris radius");
   px_per_mm_ = params.sclera_image_iris_radius_px / geometry.iris_radius_mm;
+  centre_px_ = params.sclera_image_centre_px
+                   ? core::Vec2((*params.sclera_image_centre_px)[0], (*params.sclera_image_centre_px)[1])
+                   : image_centre_px(image_);
   // The mean over the pixels that show sclera.
   auto mean_between = [&](double lo_px, double hi_px) {
     double sum = 0.0;
     long count = 0;
     for (int y = 0; y < image_.height; ++y)
       for (int x = 0; x < image_.width; ++x) {
-        const double r = std::hypot(x + 0.5 - 0.5 * image_.width, y + 0.5 - 0.5 * image_.height);
+        const double r = std::hypot(x + 0.5 - centre_px_.x(), y + 0.5 - centre_px_.y());
         if (r < lo_px || r > hi_px) continue;
         sum += image_.at(x, y);
         ++count;
@@ -157,7 +163,7 @@ ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeG
 
 double ScleraTexture::relative_reflectance(const core::Vec3& p_eye) const {
   if (uniform() || p_eye.z() <= 0.0) return 1.0;
-  const double x = 0.5 * image_.width + px_per_mm_ * p_eye.x(), y = 0.5 * image_.height - px_per_mm_ * p_eye.y();
+  const double x = centre_px_.x() + px_per_mm_ * p_eye.x(), y = centre_px_.y() - px_per_mm_ * p_eye.y();
   if (x < 0.0 || y < 0.0 || x > image_.width || y > image_.height) return 1.0;
   return scale_ * bilinear_clamped(image_, x, y);
 }

@@ -3,6 +3,7 @@
 // of the values: materials.hpp and docs/rendering.md.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -33,17 +34,22 @@ struct MaterialParameters {
   /// For "image": an unwrapped (rubber-sheet) iris, columns = angle from the eye frame's +x
   /// towards +y over [0, 2 pi), rows = normalised radius from the pupil edge (top row) to
   /// the iris edge (bottom row); values relative, normalised to mean 1.
-  /// "frontal" instead: the whole eye seen head-on, the pupil at the image's centre, with the
-  /// pupil's and the iris's radii in the image (given or detected; frontal_texture.hpp).
+  /// "frontal" instead: the whole eye seen head-on, with the pupil's centre and the pupil's
+  /// and the iris's radii in the image (given or detected; frontal_texture.hpp).
   int iris_image_width = 0, iris_image_height = 0;
   std::vector<float> iris_image;
   std::string iris_image_layout = "unwrapped";
   double iris_image_pupil_radius_px = 0.0, iris_image_iris_radius_px = 0.0;  ///< frontal only
+  /// The pupil's centre in the frontal image (px, continuous coordinates); absent: the image's
+  /// centre (W/2, H/2). The parser sets it, given or detected.
+  std::optional<std::array<double, 2>> iris_image_centre_px;
   /// The sclera's relative reflectance (frontal layout, normalised to mean 1 over its sclera):
   /// empty for a uniform sclera. Its scale: the iris's radius in it (px) is eye.iris_radius_mm.
   int sclera_image_width = 0, sclera_image_height = 0;
   std::vector<float> sclera_image;
   double sclera_image_iris_radius_px = 0.0;
+  /// The pupil's centre in the sclera image (px); absent: the image's centre.
+  std::optional<std::array<double, 2>> sclera_image_centre_px;
 };
 
 /// The iris's NIR albedo for a pigmentation m in [0, 1]: 0.45 - 0.15 m (an appearance mapping:

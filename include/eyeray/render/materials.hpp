@@ -58,6 +58,7 @@ class IrisTexture {
   int width_ = 0, height_ = 0;
   std::vector<float> image_;  // unwrapped, normalised to mean 1
   FloatImage frontal_;        // frontal, as read
+  core::Vec2 centre_px_ = core::Vec2::Zero();  // the pupil's centre in the frontal image
   double pupil_radius_px_ = 0.0, iris_radius_px_ = 0.0, frontal_scale_ = 1.0;  // 1 / its annulus's mean
 };
 
@@ -76,6 +77,7 @@ class ScleraTexture {
 
  private:
   FloatImage image_;
+  core::Vec2 centre_px_ = core::Vec2::Zero();
   double px_per_mm_ = 0.0, scale_ = 1.0;  // scale_: 1 / the mean over its sclera
 };
 

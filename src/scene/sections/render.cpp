@@ -1,6 +1,7 @@
 // Scene section `render` and `render.materials` (docs/scene-format.md#render, docs/rendering.md):
 // the renderer's settings, the materials at 850 nm, the skin's detail, the iris texture (a
-// procedural one or a grayscale PNG, unwrapped or frontal, its radii given or detected) and
+// procedural one or a PNG read as luminance, unwrapped or frontal, its pupil's centre and its
+// radii given or detected) and
 // the sclera's frontal image; the defaults are render::RenderSettings' and
 // render::MaterialParameters'.
 #include <algorithm>
@@ -78,29 +79,33 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   }
   mp.iris_texture = m.choice("iris_texture", mp.iris_texture, {"light", "dark", "image"});
   mp.iris_texture_seed = static_cast<std::uint64_t>(m.integer("iris_texture_seed", static_cast<int>(defaults.materials.iris_texture_seed), 0, 2147483647));
-  // A grayscale PNG as floats in [0, 1], or nullopt (the problem recorded).
+  // A PNG (gray, gray + alpha, RGB or RGBA) as luminance in [0, 1], or nullopt (the problem
+  // recorded).
   auto read_image = [&](const std::string& key, const std::string& name) -> std::optional<render::FloatImage> {
     const std::filesystem::path file =
         std::filesystem::path(name).is_absolute() ? std::filesystem::path(name) : base_directory / name;
     try {
-      const io::GrayImage png = io::read_png_gray(file);
-      const double full = (1 << png.bits) - 1;
-      render::FloatImage out{png.width, png.height, {}};
-      out.pixels.reserve(png.pixels.size());
+      io::LuminanceImage png = io::read_png_luminance(file);
       double sum = 0.0;
-      for (const auto v : png.pixels) {
-        out.pixels.push_back(static_cast<float>(v / full));
-        sum += v;
-      }
+      for (const float v : png.pixels) sum += v;
       if (!(sum > 0.0)) {
         m.problems().add(m.path_of(key) + " = " + show(Json(name)) + ": the image is black");
         return std::nullopt;
       }
-      return out;
+      return render::FloatImage{png.width, png.height, std::move(png.pixels)};
     } catch (const std::exception& e) {
       m.problems().add(m.path_of(key) + " = " + show(Json(name)) + ": cannot be read: " + printable(e.what()));
       return std::nullopt;
     }
+  };
+  // A frontal image's pupil centre given in px: inside the image.
+  auto centre_within = [&](const std::string& key, const std::vector<double>& c, const render::FloatImage& image,
+                           const std::string& image_key) {
+    if (c[0] < image.width && c[1] < image.height) return true;
+    m.problems().add(m.path_of(key) + " = [" + show_number(c[0]) + ", " + show_number(c[1]) + "]: must lie inside " +
+                     m.path_of(image_key) + " (" + std::to_string(image.width) + " x " + std::to_string(image.height) +
+                     " px)");
+    return false;
   };
   // A frontal image's radius given in px: at most half the image's smaller side.
   auto within_image = [&](const std::string& key, double radius_px, const render::FloatImage& image,
@@ -119,6 +124,12 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   const Range radius_range{0.0, 16384.0, true, false};
   const auto pupil_px = m.optional_number("iris_image_pupil_radius_px", radius_range);
   const auto iris_px = m.optional_number("iris_image_iris_radius_px", radius_range);
+  const Range centre_range{0.0, 16384.0};
+  const auto centre_px = m.optional_numbers("iris_image_centre_px", 2, centre_range);
+  if (centre_px && !frontal)
+    m.problems().add(m.path_of("iris_image_centre_px") + " = [" + show_number((*centre_px)[0]) + ", " +
+                     show_number((*centre_px)[1]) + "]: only allowed with iris_image_layout = \"frontal\" (the layout is \"" +
+                     mp.iris_image_layout + "\")");
   if (layout_given && frontal && mp.iris_texture != "image")
     m.problems().add(m.path_of("iris_image_layout") + " = \"frontal\": only allowed with iris_texture = \"image\"");
   for (const auto& [key, value] : {std::pair{"iris_image_pupil_radius_px", pupil_px}, std::pair{"iris_image_iris_radius_px", iris_px}})
@@ -140,8 +151,22 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
         bool fits = true;
         if (pupil_px) fits = within_image("iris_image_pupil_radius_px", *pupil_px, *png, "iris_image") && fits;
         if (iris_px) fits = within_image("iris_image_iris_radius_px", *iris_px, *png, "iris_image") && fits;
-        if (fits && !(pupil_px && iris_px && *pupil_px >= *iris_px)) {
-          const auto radii = render::detect_frontal_radii(*png, pupil_px, iris_px);
+        // The pupil's centre: given, or the dark pupil's (refused when there is none).
+        std::optional<core::Vec2> centre;
+        if (centre_px) {
+          if (centre_within("iris_image_centre_px", *centre_px, *png, "iris_image"))
+            centre = core::Vec2((*centre_px)[0], (*centre_px)[1]);
+        } else {
+          const auto found = render::detect_frontal_centre(*png);
+          if (const auto* failure = std::get_if<render::DetectionFailure>(&found))
+            m.problems().add(m.path_of("iris_image_centre_px") + ": cannot be detected in iris_image = " +
+                             show(Json(*image)) + ": " + failure->reason + "; give it");
+          else
+            centre = std::get<core::Vec2>(found);
+        }
+        if (centre) mp.iris_image_centre_px = std::array<double, 2>{centre->x(), centre->y()};
+        if (centre && fits && !(pupil_px && iris_px && *pupil_px >= *iris_px)) {
+          const auto radii = render::detect_frontal_radii(*png, pupil_px, iris_px, centre);
           if (const auto* failure = std::get_if<render::DetectionFailure>(&radii)) {
             m.problems().add(m.path_of(failure->pupil ? "iris_image_pupil_radius_px" : "iris_image_iris_radius_px") +
                              ": cannot be detected in iris_image = " + show(Json(*image)) + ": " + failure->reason +
@@ -159,19 +184,39 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   // The sclera's frontal image and its scale (the iris's radius in it).
   const auto sclera = m.optional_string("sclera_image");
   const auto sclera_iris_px = m.optional_number("sclera_image_iris_radius_px", radius_range);
+  const auto sclera_centre_px = m.optional_numbers("sclera_image_centre_px", 2, centre_range);
   if (sclera_iris_px && !sclera)
     m.problems().add(m.path_of("sclera_image_iris_radius_px") + " = " + show_number(*sclera_iris_px) +
                      ": only allowed with sclera_image");
+  if (sclera_centre_px && !sclera)
+    m.problems().add(m.path_of("sclera_image_centre_px") + " = [" + show_number((*sclera_centre_px)[0]) + ", " +
+                     show_number((*sclera_centre_px)[1]) + "]: only allowed with sclera_image");
   if (sclera) {
     if (auto png = read_image("sclera_image", *sclera)) {
+      // Registered with the frontal iris image when it has its size: its centre and radius.
+      const bool registered = frontal && mp.iris_image_iris_radius_px > 0.0 && png->width == mp.iris_image_width &&
+                              png->height == mp.iris_image_height;
+      // The pupil's centre: given; the iris image's; detected; else (no dark pupil in it, e.g.
+      // a sclera-only image) the image's centre.
+      core::Vec2 centre = render::image_centre_px(*png);
+      bool centre_ok = true;
+      if (sclera_centre_px) {
+        centre_ok = centre_within("sclera_image_centre_px", *sclera_centre_px, *png, "sclera_image");
+        centre = core::Vec2((*sclera_centre_px)[0], (*sclera_centre_px)[1]);
+      } else if (registered && mp.iris_image_centre_px) {
+        centre = core::Vec2((*mp.iris_image_centre_px)[0], (*mp.iris_image_centre_px)[1]);
+      } else if (const auto found = render::detect_frontal_centre(*png); std::holds_alternative<core::Vec2>(found)) {
+        centre = std::get<core::Vec2>(found);
+      }
       std::optional<double> radius_px = sclera_iris_px;
-      if (radius_px) {
+      if (!centre_ok) {
+        radius_px.reset();
+      } else if (radius_px) {
         if (!within_image("sclera_image_iris_radius_px", *radius_px, *png, "sclera_image")) radius_px.reset();
-      } else if (frontal && mp.iris_image_iris_radius_px > 0.0 && png->width == mp.iris_image_width &&
-                 png->height == mp.iris_image_height) {
+      } else if (registered) {
         radius_px = mp.iris_image_iris_radius_px;  // registered with the frontal iris image
       } else {
-        const auto radii = render::detect_frontal_radii(*png, std::nullopt, std::nullopt);
+        const auto radii = render::detect_frontal_radii(*png, std::nullopt, std::nullopt, centre);
         if (const auto* failure = std::get_if<render::DetectionFailure>(&radii))
           m.problems().add(m.path_of("sclera_image_iris_radius_px") + ": cannot be detected in sclera_image = " +
                            show(Json(*sclera)) + ": " + failure->reason + "; give it");
@@ -183,7 +228,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
         double sum = 0.0;
         for (int y = 0; y < png->height; ++y)
           for (int x = 0; x < png->width; ++x)
-            if (std::hypot(x + 0.5 - 0.5 * png->width, y + 0.5 - 0.5 * png->height) >= *radius_px) sum += png->at(x, y);
+            if (std::hypot(x + 0.5 - centre.x(), y + 0.5 - centre.y()) >= *radius_px) sum += png->at(x, y);
         if (!(sum > 0.0)) {
           m.problems().add(m.path_of("sclera_image") + " = " + show(Json(*sclera)) +
                            ": black beyond the iris's radius (" + show_number(*radius_px) + " px)");
@@ -191,6 +236,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
           mp.sclera_image_width = png->width;
           mp.sclera_image_height = png->height;
           mp.sclera_image_iris_radius_px = *radius_px;
+          mp.sclera_image_centre_px = std::array<double, 2>{centre.x(), centre.y()};
           mp.sclera_image = std::move(png->pixels);
         }
       }
