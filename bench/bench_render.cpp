@@ -83,6 +83,21 @@ void BM_RenderNearEyeExample640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderNearEyeExample640x480)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
+// The same at 64 spp with the iris's relief off (arg 0) and on at its default (arg 1): the
+// relief's cost (normal, masking and shadowing marches per iris vertex).
+void BM_RenderNearEyeIrisRelief640x480(benchmark::State& state) {
+  auto s = example_scene();
+  s.materials.iris_relief = state.range(0) == 1;
+  const eyeray::render::RayTracer tracer(s.eye, s.leds);
+  const eyeray::render::Integrator integrator(s.camera, s.eye, s.leds, tracer, s.materials, s.render);
+  for (auto _ : state) {
+    auto img = integrator.render();
+    benchmark::DoNotOptimize(img);
+  }
+  state.SetItemsProcessed(state.iterations() * 640 * 480 * s.render.samples_per_pixel);
+}
+BENCHMARK(BM_RenderNearEyeIrisRelief640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
 // The near-eye example with the whole face (lids, lashes, periocular skin, caruncle), at its
 // own settings (8 shading samples, 4 bounces) and the given samples per pixel.
 void BM_RenderNearEyeFaceExample640x480(benchmark::State& state) {

@@ -202,6 +202,8 @@ const std::map<std::string, Value>& values() {
       {"render.materials.iris_texture", [](const D& d) { return Json(d.materials.iris_texture); }},
       {"render.materials.iris_image_layout", [](const D& d) { return Json(d.materials.iris_image_layout); }},
       {"render.materials.iris_texture_seed", [](const D& d) { return Json(d.materials.iris_texture_seed); }},
+      {"render.materials.iris_relief", [](const D& d) { return Json(d.materials.iris_relief); }},
+      {"render.materials.iris_relief_mm", [](const D& d) { return Json(d.materials.iris_relief_mm); }},
       {"render.materials.skin_detail.pore_depth_mm", [](const D& d) { return Json(d.materials.skin_detail.pore_depth_mm); }},
       {"render.materials.skin_detail.pore_size_mm", [](const D& d) { return Json(d.materials.skin_detail.pore_size_mm); }},
       {"render.materials.skin_detail.line_depth_mm", [](const D& d) { return Json(d.materials.skin_detail.line_depth_mm); }},

@@ -257,6 +257,9 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
           {"seed", scene.materials.skin_detail.seed}}},
         {"iris_texture", scene.materials.iris_texture},
         {"iris_texture_seed", scene.materials.iris_texture_seed},
+        // The relief in effect (off for an image texture).
+        {"iris_relief", scene.materials.iris_relief && scene.materials.iris_relief_mm > 0.0},
+        {"iris_relief_mm", scene.materials.iris_relief_mm},
         // A frontal image's radii and pupil centre as used (given or detected), the sclera image's scale and centre.
         {"iris_image_layout", scene.materials.iris_image_layout},
         {"iris_image_pupil_radius_px", scene.materials.iris_image_layout == "frontal"

@@ -64,7 +64,8 @@ double refraction_jacobian(const Vec3& x, const Vec3& p, const Vec3& y, const Ve
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
                                  const core::Vec2& u, double surface_index,
-                                 CorneaSamplingPoint* sampling_point, const Instant* at) {
+                                 CorneaSamplingPoint* sampling_point, const Instant* at,
+                                 Vec3* arrival_direction) {
   const auto& g = eye.geometry();
   const double n = g.cornea_refractive_index, r = g.cornea_radius_mm;
   const Vec3 k = eye.cornea_centre_world();
@@ -101,7 +102,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
     // Shared only when the centre connects: otherwise the next shading point solves again
     // rather than inherit the (noisier) cap-only sampling.
     if (sampling_point && solved.connects) *sampling_point = solved;
-    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved, at);
+    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved, at, arrival_direction);
   }
   const bool have_cone = sampling_point->connects;
   const Vec3 p0 = sampling_point->point;
@@ -163,6 +164,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
 
   const double jacobian = refraction_jacobian(x, p, y, k, r, n, c, a);
   const double radiance_inside = n * n * transmission * led_radiance(led, to_cornea.normalized());
+  if (arrival_direction) *arrival_direction = w_x;
   return radiance_inside * cos_x * jacobian / pdf;
 }
 

@@ -139,6 +139,12 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
     iris_textures_.emplace_back(m);
   }
+  // The relief of each procedural iris (its generator lives in the texture, which stays put).
+  for (const IrisTexture& texture : iris_textures_) {
+    iris_reliefs_.emplace_back();
+    if (materials.iris_relief && materials.iris_relief_mm > 0.0 && texture.procedural())
+      iris_reliefs_.back().emplace(*texture.procedural(), materials.iris_relief_mm);
+  }
   face_first_test_ = settings.skip_empty_pixels && settings.environment.black() && tracer.has_face();
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
@@ -191,7 +197,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       case Shading::coated_diffuse:
         return radiance + shade_coated_diffuse(*hit, row, d, beta, st, rng);
       case Shading::through_cornea:
-        return radiance + shade_through_cornea(*hit, row, beta, st, rng);
+        return radiance + shade_through_cornea(*hit, row, d, beta, st, rng);
       case Shading::dielectric: {
         const Vec3& n = hit->normal;  // outward
         const Vec3 reflected = reflect(d, n);
@@ -355,8 +361,8 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
 }
 
-double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double beta, PathState st,
-                                        core::Pcg32& rng) const {
+double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, const Vec3& d, double beta,
+                                        PathState st, core::Pcg32& rng) const {
   if (!st.shade_diffuse) return 0.0;
   const bool first_diffuse = st.camera_chain;
   if (first_diffuse) {
@@ -366,13 +372,33 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   if (!roulette_faint(beta, roulette_on() * faint_throughput * st.roulette_scale, rng)) return 0.0;
   const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
   const auto& g = eye.geometry();
-  const Vec3& n = hit.normal;  // towards the cornea
+  const Vec3& n_plane = hit.normal;  // towards the cornea
+  Vec3 n = n_plane;                   // the shading normal
   double albedo = materials_.*row.albedo;
+  // The iris's relief (iris_relief.hpp): the relief's normal shades, the point's projected-area
+  // weight and masking along the view scale what it reflects, and its shadowing gates the
+  // light through the cornea.
+  const IrisRelief* relief = nullptr;
+  IrisReliefFrame relief_frame;
+  double x_eye = 0.0, y_eye = 0.0, h0_mm = 0.0;
   if (row.textured) {
     const Vec3 p_eye = eye.to_eye(hit.point);
     const double s = iris_texture_radius(hit.iris_radius_mm, g.pupil_radius_mm, g.iris_radius_mm);
     albedo = std::min(1.0, albedo * iris_textures_[hit.eye_index].relative_reflectance(
                                         s, std::atan2(p_eye.y(), p_eye.x())));
+    relief = iris_relief(hit.eye_index);
+    if (relief) {
+      x_eye = p_eye.x();
+      y_eye = p_eye.y();
+      relief_frame = relief->frame(g.pupil_radius_mm, g.iris_radius_mm);
+      h0_mm = relief->height_mm(x_eye, y_eye, relief_frame);
+      const Vec2 gradient = relief->gradient(x_eye, y_eye, h0_mm, relief_frame);
+      const Vec3 w_o = eye.rotation_world_from_eye().transpose() * (-d);
+      const double weight = relief->view_weight(x_eye, y_eye, h0_mm, gradient, w_o, relief_frame);
+      if (weight == 0.0) return 0.0;  // faces away, or hidden by the relief
+      beta *= weight;
+      n = eye.direction_to_world(IrisRelief::normal(gradient));
+    }
   }
   double radiance = 0.0;
   // The LEDs through the cornea: manifold next-event estimation, itself subject to roulette
@@ -399,12 +425,18 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   // unbiased, but noisier (4.7 times the variance after 8 degrees, found in review).
   const bool use_cache = st.cache && st.cache->eye == hit.eye_index &&
                          (!st.eyes || st.cache->axis.dot(eye.optical_axis_world()) >= std::cos(core::deg_to_rad(1.0)));
+  // MNEE of LED j: {the irradiance, the same before the relief's shadowing} (the second for the
+  // pixel's shares of the LEDs, which should not hinge on one sample's shadow).
   auto mnee = [&](std::size_t j) {
     const Vec2 u(rng.next_double(), rng.next_double());
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.
     CorneaSamplingPoint* shared = first_diffuse && use_cache ? &st.cache->cornea_sampling[j] : nullptr;
-    return irradiance_through_cornea(eye, leds_[j], static_cast<int>(j), tracer_, hit.point, n, u,
-                                     materials_.tear_film_index, shared, st.instant);
+    Vec3 w_x;
+    const double e = irradiance_through_cornea(eye, leds_[j], static_cast<int>(j), tracer_, hit.point, n, u,
+                                               materials_.tear_film_index, shared, st.instant, relief ? &w_x : nullptr);
+    if (!relief || e == 0.0) return std::pair{e, e};
+    const bool lit = relief->clears(x_eye, y_eye, h0_mm, eye.rotation_world_from_eye().transpose() * w_x, relief_frame);
+    return std::pair{lit ? e : 0.0, e};
   };
   const std::size_t led_count = leds_.size();
   if (direct_weight > 0.0 && led_count > 0) {
@@ -423,13 +455,13 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
         cumulative += p_j;
         if (pick < cumulative || j + 1 == led_count) break;
       }
-      radiance += direct_weight * albedo / core::pi * mnee(j) / p_j;
+      radiance += direct_weight * albedo / core::pi * mnee(j).first / p_j;
     } else {
       bool all_lit = true;
       for (std::size_t j = 0; j < led_count; ++j) {
-        const double e = mnee(j);
-        if (cached && led_count > 1) (*cached)[j] = e;
-        all_lit = all_lit && e > 0.0;
+        const auto [e, unshadowed] = mnee(j);
+        if (cached && led_count > 1) (*cached)[j] = unshadowed;
+        all_lit = all_lit && unshadowed > 0.0;
         radiance += direct_weight * albedo / core::pi * e;
       }
       // Shares are trusted only when every LED lit this sample: one that gave 0 here (a
@@ -443,6 +475,9 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   double next_beta = beta * albedo;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
+  // About the relief's normal a direction can point into the iris plane: into the relief
+  // itself (light between its folds, not followed).
+  if (relief && to_world(local, n).dot(n_plane) <= 0.0) return radiance;
   return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
 }
 

@@ -79,7 +79,9 @@ namespace {
 double wrapped(double phi, double centre) { return std::remainder(phi - centre, 2.0 * core::pi); }
 }  // namespace
 
-double ProceduralIris::raw(double s, double phi) const {
+double ProceduralIris::raw(double s, double phi) const { return evaluate(s, phi, nullptr); }
+
+double ProceduralIris::evaluate(double s, double phi, double* height) const {
   const double u = phi / (2.0 * core::pi);  // in [0, 1)
   // The wavy collarette, a third of the way out (periodic in phi).
   const double collarette = collarette_s_ + 0.03 * std::sin(7.0 * phi + collarette_phase_[0]) +
@@ -99,9 +101,14 @@ double ProceduralIris::raw(double s, double phi) const {
     fibres += (octave == 2 ? 0.6 : 0.4) * ridge * ridge * ridge;
   }
   double value = 0.55 + fibre_contrast_ * fibres;
+  // The relief (relative units, a crypt about 1 deep): the fibres are raised strands, the
+  // collarette a ridge, crypts pits with a raised lip, furrows grooves, the ruff a raised rim.
+  double fibre_relief = relief_fibres * fibres;
+  double relief = 0.0;
   // The collarette: a bright ridge; the pupillary zone inside it darker (pigment).
   const double d = (s - collarette) / 0.035;
   value += collarette_contrast_ * std::exp(-d * d);
+  if (height) relief += relief_collarette * std::exp(-0.5 * d * d);
   if (pupillary_zone) value -= pigment_contrast_ * 0.12 * (1.0 - s / collarette);
   // Crypts beyond the collarette: dark lacunae (fibres fade in them) with brighter rims.
   for (const auto& c : crypts_) {
@@ -110,21 +117,45 @@ double ProceduralIris::raw(double s, double phi) const {
     const double r2 = std::pow((s - c.s) / c.half_width_s, 2) + std::pow(dphi / c.half_width_phi, 2);
     if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 0.5) + 0.5 * fibre_contrast_ * fibres * (1.0 - r2);
     else if (r2 < 1.96) value += 0.4 * c.depth * std::exp(-std::pow((std::sqrt(r2) - 1.0) / 0.12, 2));
+    if (height) {
+      const double depth = c.depth / 0.45;  // the deepest crypts 1
+      if (r2 < 1.0) {
+        relief -= depth * std::pow(1.0 - r2, 1.5);
+        fibre_relief *= r2;  // the fibres fade in the pit
+      }
+      if (r2 < 1.96) relief += relief_crypt_lip * depth * std::exp(-std::pow((std::sqrt(r2) - 1.0) / 0.2, 2));
+    }
   }
   // Contraction furrows: thin dark concentric arcs near the outer edge, tapering at their ends.
   for (const auto& f : furrows_) {
     const double dphi = wrapped(phi, f.phi);
     if (std::abs(dphi) >= f.half_extent) continue;
-    const double ds = (s - (f.s + 0.008 * std::sin(6.0 * phi + f.wave_phase))) / 0.01;
-    value -= f.depth * std::exp(-ds * ds) * std::cos(0.5 * core::pi * dphi / f.half_extent);
+    const double centre_s = f.s + 0.008 * std::sin(6.0 * phi + f.wave_phase);
+    const double ds = (s - centre_s) / 0.01;
+    const double taper = std::cos(0.5 * core::pi * dphi / f.half_extent);
+    value -= f.depth * std::exp(-ds * ds) * taper;
+    if (height) relief -= relief_furrow * (f.depth / 0.4) * std::exp(-0.25 * ds * ds) * taper;
   }
   // The pupillary ruff: a dark crenellated rim at the pupil's edge.
   const double ruff_edge = 0.035 + 0.015 * value_noise(1, u * 64.0, 0.5);
   if (s < ruff_edge + 0.02)
     value *= 1.0 - pigment_contrast_ * ruff_depth_ * std::clamp((ruff_edge + 0.02 - s) / 0.02, 0.0, 1.0);
+  if (height) {
+    const double t = std::clamp((ruff_edge + 0.03 - s) / 0.03, 0.0, 1.0);
+    relief += relief_ruff * t * t * (3.0 - 2.0 * t);
+    // The iris's root: the relief fades into the limbus over its last 8 %.
+    const double root = std::clamp((1.0 - s) / 0.08, 0.0, 1.0);
+    *height = (relief + fibre_relief) * root * root * (3.0 - 2.0 * root);
+  }
   // A darker rim at the iris's edge (the limbal ring).
   if (s > 0.88) value -= pigment_contrast_ * 0.45 * std::pow((s - 0.88) / 0.12, 1.5);
   return std::max(0.02, value);
+}
+
+double ProceduralIris::relative_height(double s, double phi) const {
+  double height = 0.0;
+  evaluate(std::clamp(s, 0.0, 1.0), phi, &height);
+  return height;
 }
 
 double ProceduralIris::relative_reflectance(double s, double phi) const {

@@ -33,6 +33,8 @@ double led_radiance(const model::Led& led, const Vec3& direction);
 /// x) and stored, so that shading points close to x (the samples of one pixel) can reuse it;
 /// any p0 gives an unbiased estimate, a near one a low variance. `at`: the moment, in a scene in
 /// motion (the tracer's occlusion query is traced at it; `eye` must be the eye at it).
+/// `arrival_direction` (optional, out): where the estimate is not 0, the unit world direction
+/// from x towards the refraction point (along which the light arrives at x).
 struct CorneaSamplingPoint {
   bool known = false;
   bool connects = false;  ///< the LED's centre connects to x through the cornea at `point`
@@ -41,6 +43,7 @@ struct CorneaSamplingPoint {
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
                                  const core::Vec2& u, double surface_index,
-                                 CorneaSamplingPoint* sampling_point = nullptr, const Instant* at = nullptr);
+                                 CorneaSamplingPoint* sampling_point = nullptr, const Instant* at = nullptr,
+                                 Vec3* arrival_direction = nullptr);
 
 }  // namespace eyeray::render

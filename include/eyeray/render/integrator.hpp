@@ -21,6 +21,7 @@
 #include "eyeray/model/motion.hpp"
 #include "eyeray/render/camera_rays.hpp"
 #include "eyeray/render/coverage.hpp"
+#include "eyeray/render/iris_relief.hpp"
 #include "eyeray/render/materials.hpp"
 #include "eyeray/render/skin_detail.hpp"
 #include "eyeray/render/ray_tracer.hpp"
@@ -74,6 +75,11 @@ class Integrator {
   int shading_samples() const;
   /// The iris texture of eye `eye_index` (each eye draws its own procedural iris).
   const IrisTexture& iris_texture(int eye_index) const { return iris_textures_.at(static_cast<std::size_t>(eye_index)); }
+  /// The iris relief of eye `eye_index` (null when flat: off, depth 0, or an image texture).
+  const IrisRelief* iris_relief(int eye_index) const {
+    const auto& r = iris_reliefs_.at(static_cast<std::size_t>(eye_index));
+    return r ? &*r : nullptr;
+  }
 
  private:
   struct PixelCache;
@@ -85,9 +91,10 @@ class Integrator {
   /// hair (coat index 1: no coat).
   double shade_coated_diffuse(const SurfaceHit& hit, const SurfaceRow& row, const core::Vec3& direction,
                               double throughput, PathState state, core::Pcg32& rng) const;
-  /// A diffuse surface inside the cornea (iris, pupil), lit through it.
-  double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, double throughput, PathState state,
-                              core::Pcg32& rng) const;
+  /// A diffuse surface inside the cornea (iris, pupil), lit through it, met along `direction`
+  /// (the iris with its relief: iris_relief.hpp).
+  double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, const core::Vec3& direction,
+                              double throughput, PathState state, core::Pcg32& rng) const;
   /// The path's next vertex after a cosine-weighted diffuse bounce from `point` (normal n)
   /// in the local direction `local`, carrying `throughput`; `inside`: in the eye's medium.
   double diffuse_bounce(const core::Vec3& point, const core::Vec3& n, const core::Vec3& local, double throughput,
@@ -100,6 +107,7 @@ class Integrator {
   MaterialParameters materials_;
   RenderSettings settings_;
   std::vector<IrisTexture> iris_textures_;  ///< per eye: the second draws its own procedural iris
+  std::vector<std::optional<IrisRelief>> iris_reliefs_;  ///< per eye: the procedural iris's relief, when on
   /// Per surface: its material where it is coated diffuse (the sclera, skin, hair).
   std::array<std::optional<CoatedDiffuse>, surface_count> coated_;
   ScleraTexture sclera_texture_;            ///< the sclera's image (uniform without one), shared by the eyes

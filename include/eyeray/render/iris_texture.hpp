@@ -34,6 +34,18 @@ class ProceduralIris {
   /// Relative reflectance (>= 0, mean 1 over s in [0, 1], phi in [0, 2 pi)) at normalised
   /// radius s and angle phi (radians, eye frame).
   double relative_reflectance(double s, double phi) const;
+  /// The stroma's relief at (s, phi), from the same features as the reflectance (so that they
+  /// agree): relative units, the deepest crypt about -1; the radial fibres raised strands
+  /// (up to relief_fibres), the collarette a ridge (relief_collarette), crypts pits with a
+  /// raised lip, contraction furrows grooves, the pupillary ruff a raised crenellated rim
+  /// (relief_ruff); fading to 0 over the last 8 % towards the iris's root. s is clamped to
+  /// [0, 1]. The scale in mm: iris_relief.hpp.
+  double relative_height(double s, double phi) const;
+
+  /// The relief's features, relative to a crypt's depth (chosen by appearance: iris feature
+  /// sizes in mm were not found, nir-optics.md section 3).
+  static constexpr double relief_fibres = 0.25, relief_collarette = 0.45, relief_crypt_lip = 0.15,
+                          relief_furrow = 0.35, relief_ruff = 0.35;
 
  private:
   struct Crypt {
@@ -44,6 +56,8 @@ class ProceduralIris {
     double s, phi, half_extent, depth, wave_phase;
   };
   double raw(double s, double phi) const;
+  /// The reflectance before normalisation, and (when `height` is given) the relief there.
+  double evaluate(double s, double phi, double* height) const;
   double value_noise(int octave, double x, double y) const;  // periodic in x
   IrisPreset preset_;
   std::uint64_t seed_;

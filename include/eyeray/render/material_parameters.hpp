@@ -31,6 +31,10 @@ struct MaterialParameters {
   /// The iris texture: "light", "dark" (procedural, with texture_seed) or "image".
   std::string iris_texture = "light";
   std::uint64_t iris_texture_seed = 1;
+  /// The procedural iris's stroma relief (iris_relief.hpp): on or off, and the depth of its
+  /// deepest crypt at the reference pupil (mm; 0: flat). By appearance (docs/rendering.md).
+  bool iris_relief = true;
+  double iris_relief_mm = 0.08;
   /// For "image": an unwrapped (rubber-sheet) iris, columns = angle from the eye frame's +x
   /// towards +y over [0, 2 pi), rows = normalised radius from the pupil edge (top row) to
   /// the iris edge (bottom row); values relative, normalised to mean 1.

@@ -14,7 +14,8 @@
 //   F_avg = 2 int_0^1 F(mu) mu dmu, reciprocal and energy conserving: the directional albedo
 //   is F(cos_i) + albedo (1 - F(cos_i)), exactly 1 for a white base (the coupling of
 //   Ashikhmin & Shirley, "An anisotropic Phong BRDF model", 2000, with a Fresnel coat).
-// - Iris: Lambertian, albedo x the iris texture (clamped to 1), lit through the cornea.
+// - Iris: Lambertian, albedo x the iris texture (clamped to 1), lit through the cornea; the
+//   procedural iris shaded with its stroma's relief (iris_relief.hpp).
 // - A frontal sclera image makes the sclera's base albedo vary per point, albedo x its value
 //   (clamped to 1): each point's BSDF is still the coated diffuse one above with an albedo in
 //   [0, 1], so reciprocity and energy conservation hold point by point.
@@ -52,6 +53,8 @@ class IrisTexture {
  public:
   explicit IrisTexture(const MaterialParameters& params);
   double relative_reflectance(double s, double phi) const;
+  /// The procedural iris, or null for an image.
+  const ProceduralIris* procedural() const { return procedural_.get(); }
 
  private:
   std::unique_ptr<ProceduralIris> procedural_;

@@ -79,6 +79,18 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
   }
   mp.iris_texture = m.choice("iris_texture", mp.iris_texture, {"light", "dark", "image"});
   mp.iris_texture_seed = static_cast<std::uint64_t>(m.integer("iris_texture_seed", static_cast<int>(defaults.materials.iris_texture_seed), 0, 2147483647));
+  // The procedural iris's relief (iris_relief.hpp): only with a procedural texture.
+  const bool relief_given = m.has("iris_relief"), relief_mm_given = m.has("iris_relief_mm");
+  mp.iris_relief = m.boolean("iris_relief", mp.iris_relief);
+  mp.iris_relief_mm = m.number("iris_relief_mm", mp.iris_relief_mm, {0.0, 0.5});
+  if (mp.iris_texture == "image") {
+    for (const auto& [key, given] : {std::pair{"iris_relief", relief_given && mp.iris_relief},
+                                     std::pair{"iris_relief_mm", relief_mm_given && mp.iris_relief_mm > 0.0}})
+      if (given)
+        m.problems().add(m.path_of(key) + " = " + show(*m.get(key)) +
+                         ": only allowed with a procedural iris_texture (\"light\" or \"dark\"), not \"image\"");
+    mp.iris_relief = false;  // an image has no relief
+  }
   // A PNG (gray, gray + alpha, RGB or RGBA) as luminance in [0, 1], or nullopt (the problem
   // recorded).
   auto read_image = [&](const std::string& key, const std::string& name) -> std::optional<render::FloatImage> {
