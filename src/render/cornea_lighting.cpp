@@ -102,7 +102,8 @@ std::optional<LedPoint> sample_led_point(const Vec3& c, double a, const Vec3& k,
 double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, int led_index,
                                  const RayTracer& tracer, const Vec3& x, const Vec3& n_x,
                                  const core::Vec2& u, double surface_index,
-                                 CorneaSamplingPoint* sampling_point, const Instant* at) {
+                                 CorneaSamplingPoint* sampling_point, const Instant* at,
+                                 Vec3* arrival_direction) {
   const auto& g = eye.geometry();
   const double n = g.cornea_refractive_index, r = g.cornea_radius_mm;
   const Vec3 k = eye.cornea_centre_world();
@@ -128,7 +129,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
     // Shared only when the centre connects: otherwise the next shading point solves again
     // rather than inherit the (noisier) cap-only sampling.
     if (sampling_point && solved.connects) *sampling_point = solved;
-    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved, at);
+    return irradiance_through_cornea(eye, led, led_index, tracer, x, n_x, u, surface_index, &solved, at, arrival_direction);
   }
   const bool have_cone = sampling_point->connects;
   const Vec3 p0 = sampling_point->point;
@@ -167,6 +168,7 @@ double irradiance_through_cornea(const model::Eye& eye, const model::Led& led, i
 
   const double jacobian = refraction_jacobian(x, p, y, k, r, n, c, a);
   const double radiance_inside = n * n * transmission * led_radiance(led, to_cornea.normalized());
+  if (arrival_direction) *arrival_direction = w_x;
   return radiance_inside * cos_x * jacobian / pdf;
 }
 
