@@ -2,7 +2,7 @@
 # Renders the gallery of docs/gallery.md: every example scene and a few telling set-ups, each
 # as a strip (frame | labels in colour | truth overlay, half size) in docs/gallery/*.png.
 # Usage: bash docs/gallery/make.sh [SPP]   (from the repository's root, after the build;
-# EYERAY=path/to/eyeray to use another binary). About 10 min on 2 cores at the default 32 spp.
+# EYERAY=path/to/eyeray to use another binary). About 2-5 min on 2 cores at the default 32 spp.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 eyeray=${EYERAY:-./build/eyeray}
