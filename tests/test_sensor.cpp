@@ -23,6 +23,8 @@
 
 namespace {
 
+using eyeray::test_support::flat_camera;
+
 using eyeray::core::Pcg32;
 namespace model = eyeray::model;
 namespace sensor = eyeray::sensor;
@@ -74,18 +76,6 @@ TEST(SensorNoise, NormalVariatesFollowTheNormalDistribution) {
   EXPECT_GT(chi_square_p(observed, probability, n), kAlpha);
 }
 
-model::Camera flat_camera(int width = 256, int height = 256, double f_number = 2.8) {
-  model::CameraParameters c;
-  c.intrinsics.width_px = width;
-  c.intrinsics.height_px = height;
-  c.intrinsics.fx_px = c.intrinsics.fy_px = 1600.0;  // 8 mm at 5 um
-  c.intrinsics.cx_px = 0.5 * (width - 1);
-  c.intrinsics.cy_px = 0.5 * (height - 1);
-  c.f_number = f_number;
-  c.focal_length_mm = 8.0;
-  c.focus_distance_mm = 600.0;
-  return model::Camera(c);
-}
 
 /// A flat radiance field that gives `electrons` mean photo-electrons per pixel.
 std::vector<float> flat_field(const sensor::Sensor& s, double electrons) {

@@ -23,6 +23,8 @@
 
 namespace {
 
+using eyeray::test_support::flat_camera;
+
 namespace sensor = eyeray::sensor;
 namespace model = eyeray::model;
 using eyeray::core::Pcg32;
@@ -223,18 +225,6 @@ TEST(SensorOptics, SingleSaturatedPixelSpillsSymmetrically) {
   EXPECT_EQ(at(c, c), full_well);
 }
 
-model::Camera flat_camera(int width, int height) {
-  model::CameraParameters c;
-  c.intrinsics.width_px = width;
-  c.intrinsics.height_px = height;
-  c.intrinsics.fx_px = c.intrinsics.fy_px = 1600.0;  // 8 mm at 5 um
-  c.intrinsics.cx_px = 0.5 * (width - 1);
-  c.intrinsics.cy_px = 0.5 * (height - 1);
-  c.f_number = 2.8;
-  c.focal_length_mm = 8.0;
-  c.focus_distance_mm = 600.0;
-  return model::Camera(c);
-}
 
 TEST(SensorOptics, FramesWithPsfAndBloomingAreTheSameOnAnyNumberOfThreads) {
   const auto p = *sensor::sensor_preset("machine_vision_nir");

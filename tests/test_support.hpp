@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/model/camera.hpp"
 #include "eyeray/render/coverage.hpp"
 #include "eyeray/render/ray_tracer.hpp"
 #include "eyeray/scene/scene.hpp"
@@ -245,6 +246,21 @@ inline double worst_pupil_iso_distance(const model::Camera& camera, const render
   double worst = 0.0;
   for (const auto& q : pts) worst = std::max(worst, distance_to_contour(pupil, core::Vec2(q.x, q.y), valid_only));
   return worst;
+}
+
+/// A distortion-free camera for the sensor's tests: 8 mm lens, 5 um pixels (fx = fy = 1600 px),
+/// principal point at the centre, focused at 600 mm.
+inline model::Camera flat_camera(int width = 256, int height = 256, double f_number = 2.8) {
+  model::CameraParameters c;
+  c.intrinsics.width_px = width;
+  c.intrinsics.height_px = height;
+  c.intrinsics.fx_px = c.intrinsics.fy_px = 1600.0;  // 8 mm at 5 um
+  c.intrinsics.cx_px = 0.5 * (width - 1);
+  c.intrinsics.cy_px = 0.5 * (height - 1);
+  c.f_number = f_number;
+  c.focal_length_mm = 8.0;
+  c.focus_distance_mm = 600.0;
+  return model::Camera(c);
 }
 
 }  // namespace eyeray::test_support
