@@ -237,6 +237,9 @@ TEST(FrontalTexture, ReadsRgbRgbaAndGrayAlphaPngsAsLuminance) {
     EXPECT_NEAR((*mp.iris_image_centre_px)[1], cy, 0.5) << name;
     EXPECT_NEAR(mp.iris_image_pupil_radius_px, 25.0, 1.0) << name;
     EXPECT_NEAR(mp.iris_image_iris_radius_px, 95.0, 1.0) << name;
+    // A sclera image brings its own vessels and limbus: the conjunctiva's are off by default.
+    EXPECT_FALSE(mp.conjunctiva.vessels) << name;
+    EXPECT_EQ(mp.conjunctiva.limbal_ring_darkening, 0.0) << name;
     // The sclera image, registered with the iris image, has its centre.
     ASSERT_TRUE(mp.sclera_image_centre_px);
     EXPECT_EQ(*mp.sclera_image_centre_px, *mp.iris_image_centre_px);
@@ -290,6 +293,9 @@ TEST(FrontalTexture, ImageXIsEyeXAndImageRowsDownAreEyeMinusY) {
   m.sclera_image_width = m.sclera_image_height = size;
   m.sclera_image = image.pixels;
   m.sclera_image_iris_radius_px = 80.0;
+  // The image alone, as a scene with a sclera image has it (no vessels, no limbal band).
+  m.conjunctiva.vessels = false;
+  m.conjunctiva.limbal_ring_darkening = 0.0;
   const eyeray::model::EyeGeometry g;
   const render::ScleraTexture sclera(m, g);
   const double k = 80.0 / g.iris_radius_mm;  // px per mm

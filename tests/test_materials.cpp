@@ -1,4 +1,5 @@
-// Materials against independent computations: the hemispherical Fresnel average against a
+// Materials against independent computations: the tear film's index against its tabulated
+// dispersion; the hemispherical Fresnel average against a
 // Simpson quadrature and its closed-form limit; the sclera's coated diffuse BSDF is
 // reciprocal, its directional albedo (by quadrature) is F + albedo (1 - F) — 1 for a white
 // base (a white furnace) — and the weights of its cosine sampling average to the diffuse
@@ -25,6 +26,19 @@ double simpson_fresnel_average(double n) {
     sum += w * fresnel_dielectric(mu, 1.0, n) * mu;
   }
   return 2.0 * sum / (3.0 * m);
+}
+
+// The tear film's dispersion against the indices nir-optics.md section 4 tabulates from the
+// same Cauchy coefficients (to 4 decimals), and against Patel & Tutchenko's measured mean of
+// human tears in visible light, 1.337 (within 0.003 at the sodium line).
+TEST(Materials, TearFilmIndexFollowsItsCauchyFit) {
+  EXPECT_NEAR(tear_film_index_at(589.0), 1.3347, 5e-5);
+  EXPECT_NEAR(tear_film_index_at(850.0), 1.3288, 5e-5);
+  EXPECT_NEAR(tear_film_index_at(940.0), 1.3277, 5e-5);
+  EXPECT_NEAR(tear_film_index_at(589.0), 1.337, 3e-3);
+  // Normal dispersion: the index falls with the wavelength over the whole sensor range.
+  for (double nm = 380.0; nm < 1100.0; nm += 10.0) EXPECT_LT(tear_film_index_at(nm + 10.0), tear_film_index_at(nm)) << nm;
+  EXPECT_EQ(tear_film_index_default, tear_film_index_at(850.0));
 }
 
 TEST(Materials, FresnelHemisphericalAverage) {

@@ -464,7 +464,7 @@ TEST(SceneRanges, BoundaryValuesAreAccepted) {
     "eye": {"pupil_radius_mm": 0.05, "kappa_horizontal_deg": 20, "kappa_vertical_deg": -20,
             "cornea_refractive_index": 2.0, "gaze": {"torsion_deg": -90}},
     "leds": [{"radiant_intensity_mw_sr": 0, "wavelength_nm": 700},
-             {"wavelength_nm": 1100, "position_mm": [-10, 0, 50]}]})");
+             {"wavelength_nm": 700, "position_mm": [-10, 0, 50]}]})");
   EXPECT_DOUBLE_EQ(s.camera.f_number, 0.5);
   EXPECT_EQ(s.camera.intrinsics.width_px, 1);
   EXPECT_EQ(s.camera.intrinsics.height_px, 16384);
@@ -472,7 +472,8 @@ TEST(SceneRanges, BoundaryValuesAreAccepted) {
   EXPECT_DOUBLE_EQ(s.eye.gaze.torsion_deg, -90.0);
   ASSERT_EQ(s.leds.size(), 2u);
   EXPECT_DOUBLE_EQ(s.leds[0].wavelength_nm, 700.0);
-  EXPECT_DOUBLE_EQ(s.leds[1].wavelength_nm, 1100.0);
+  EXPECT_DOUBLE_EQ(s.leds[1].wavelength_nm, 700.0);
+  EXPECT_DOUBLE_EQ(accepted(R"({"leds": [{"wavelength_nm": 1100}]})").leds[0].wavelength_nm, 1100.0);
   EXPECT_DOUBLE_EQ(accepted(R"({"camera": {"f_number": 64}})").camera.f_number, 64.0);
 }
 
@@ -1137,7 +1138,8 @@ TEST(SceneRender, DefaultsAndValues) {
   EXPECT_TRUE(d.render.environment.black());
   EXPECT_EQ(d.render.coverage_samples_per_axis, 8);
   EXPECT_FALSE(d.white_radiance.has_value());
-  EXPECT_DOUBLE_EQ(d.materials.tear_film_index, 1.337);
+  // The tear film's index at 850 nm by the Cauchy fit, as tabulated in nir-optics.md section 4.
+  EXPECT_NEAR(d.materials.tear_film_index, 1.3288, 5e-5);
   EXPECT_EQ(d.materials.iris_texture, "light");
   const SceneDescription e = accepted(R"({"render": {"samples_per_pixel": 3, "seed": 9, "max_bounces": 0,
       "shading_samples_per_pixel": 0,
@@ -1159,6 +1161,28 @@ TEST(SceneRender, DefaultsAndValues) {
   EXPECT_EQ(e.materials.iris_texture, "dark");
   EXPECT_EQ(e.materials.iris_texture_seed, 4u);
   EXPECT_EQ(e.materials.tear_film_index, 1.4);
+}
+
+// Dispersion: the tear film's index is taken at the render's one wavelength, the sensor's (or
+// the LEDs'), against the values nir-optics.md section 4 tabulates from the Cauchy fit; an
+// LED at another wavelength than the render's is refused.
+TEST(SceneRender, TearFilmIndexFollowsTheRenderWavelength) {
+  const SceneDescription at_940 = accepted(R"({"camera": {"f_number": 4, "pixel_pitch_um": 3}, "sensor": {"wavelength_nm": 940}, "leds": [{}]})");
+  EXPECT_NEAR(at_940.materials.tear_film_index, 1.3277, 5e-5);
+  EXPECT_EQ(at_940.leds[0].wavelength_nm, 940.0);
+  EXPECT_NEAR(accepted(R"({"leds": [{"wavelength_nm": 940}]})").materials.tear_film_index, 1.3277, 5e-5);
+  // A given index is kept as given, at any wavelength.
+  EXPECT_EQ(accepted(R"({"camera": {"f_number": 4, "pixel_pitch_um": 3}, "sensor": {"wavelength_nm": 940},
+                      "render": {"materials": {"tear_film_index": 1.337}}})")
+                .materials.tear_film_index, 1.337);
+  ExpectAllOnly({
+      {R"({"leds": [{}, {"wavelength_nm": 940, "position_mm": [-10, 0, 50]}]})",
+       "leds[1].wavelength_nm = 940.0: must equal leds[0].wavelength_nm = 850.0 (the render is monochrome: one "
+       "wavelength for every LED)"},
+      {R"({"camera": {"f_number": 4, "pixel_pitch_um": 3}, "sensor": {"wavelength_nm": 940}, "leds": [{"wavelength_nm": 850}]})",
+       "leds[0].wavelength_nm = 850.0: must equal sensor.wavelength_nm = 940.0 (the render is monochrome: one "
+       "wavelength for every LED and the sensor)"},
+  });
 }
 
 TEST(SceneRender, BadValuesRefusedWithPathValueAndRule) {

@@ -193,6 +193,17 @@ const std::map<std::string, Value>& values() {
       {"render.coverage_samples_per_axis", [](const D& d) { return Json(d.render.coverage_samples_per_axis); }},
       {"render.materials.tear_film_index", [](const D& d) { return Json(d.materials.tear_film_index); }},
       {"render.materials.sclera_albedo", [](const D& d) { return Json(d.materials.sclera_albedo); }},
+      {"render.materials.conjunctiva.vessels", [](const D& d) { return Json(d.materials.conjunctiva.vessels); }},
+      {"render.materials.conjunctiva.vessel_seed", [](const D& d) { return Json(d.materials.conjunctiva.vessel_seed); }},
+      {"render.materials.conjunctiva.vessel_density", [](const D& d) { return Json(d.materials.conjunctiva.vessel_density); }},
+      {"render.materials.conjunctiva.vessel_diameter_mm",
+       [](const D& d) { return Json(d.materials.conjunctiva.vessel_diameter_mm); }},
+      {"render.materials.conjunctiva.vessel_blur_mm", [](const D& d) { return Json(d.materials.conjunctiva.vessel_blur_mm); }},
+      {"render.materials.conjunctiva.blood_absorption_per_mm",
+       [](const D& d) { return Json(d.materials.conjunctiva.blood_absorption_per_mm); }},
+      {"render.materials.conjunctiva.limbal_band_mm", [](const D& d) { return Json(d.materials.conjunctiva.limbal_band_mm); }},
+      {"render.materials.conjunctiva.limbal_ring_darkening",
+       [](const D& d) { return Json(d.materials.conjunctiva.limbal_ring_darkening); }},
       {"render.materials.iris_albedo", [](const D& d) { return Json(d.materials.iris_albedo); }},
       {"render.materials.pupil_albedo", [](const D& d) { return Json(d.materials.pupil_albedo); }},
       {"render.materials.skin_albedo", [](const D& d) { return Json(d.materials.skin_albedo); }},
@@ -339,6 +350,11 @@ struct Derived {
 
 using DerivedTable = std::map<std::string, Derived>;
 
+/// The documented rule, with the coefficients as docs/rendering.md prints them.
+double cauchy_tear_index(double nm) {
+  return 1.321631 + 6.070796e3 / std::pow(nm, 2) - 7.062305e8 / std::pow(nm, 4) + 6.147861e13 / std::pow(nm, 6);
+}
+
 const DerivedTable& derived() {
   static const DerivedTable table = {
       {"head.eye_offset_mm",
@@ -348,6 +364,19 @@ const DerivedTable& derived() {
       {"camera.look_at_mm",
        {"`eye.position_mm`", {{R"({"eye": {"position_mm": [3, -2, 1]}})", Json::array({3.0, -2.0, 1.0})}}}},
       {"camera.fy_px", {"`fx_px`", {{R"({"camera": {"fx_px": 1500}})", 1500.0}}}},
+      // The tear film's index at the render's wavelength, by the Cauchy fit (Campbell 2010).
+      {"render.materials.tear_film_index",
+       {"the Cauchy fit at the render's wavelength: 1.3288 at 850 nm",
+        {{R"({})", cauchy_tear_index(850.0)},
+         {R"({"leds": [{"wavelength_nm": 940}]})", cauchy_tear_index(940.0)},
+         {R"({"camera": {"f_number": 4, "pixel_pitch_um": 3}, "sensor": {"wavelength_nm": 780}})", cauchy_tear_index(780.0)}}}},
+      {"leds[0].wavelength_nm",
+       {"`sensor.wavelength_nm`, else 850",
+        {{R"({"leds": [{}]})", 850.0},
+         {R"({"leds": [{}], "camera": {"f_number": 4, "pixel_pitch_um": 3}, "sensor": {"wavelength_nm": 940}})", 940.0}}}},
+      // Without a sclera image (with one, tests/test_conjunctiva.cpp).
+      {"render.materials.conjunctiva.vessels", {"true (false with `sclera_image`)", {{R"({})", true}}}},
+      {"render.materials.conjunctiva.limbal_ring_darkening", {"0.3 (0 with `sclera_image`)", {{R"({})", 0.3}}}},
       {"render.environment.nadir_radiance",
        {"`zenith_radiance`", {{R"({"render": {"environment": {"zenith_radiance": 0.25}}})", 0.25}}}},
       // (W - 1)/2, (H - 1)/2 of a 101 x 51 image.

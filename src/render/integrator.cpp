@@ -141,7 +141,7 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
     iris_textures_.emplace_back(m);
   }
-  if (sclera_medium_ && !sclera_texture_.uniform())
+  if (sclera_medium_ && sclera_texture_.has_image())
     throw std::invalid_argument("Integrator: the sclera's image is not supported with its subsurface scattering");
   // The relief of each procedural iris (its generator lives in the texture, which stays put).
   for (const IrisTexture& texture : iris_textures_) {
@@ -341,9 +341,14 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   if (!st.shade_diffuse) return radiance;
   if (st.camera_chain) st.roulette_scale = st.shading_weight;
   const double beta_d = beta * diffuse_scale * (st.camera_chain ? st.shading_weight : 1.0);
-  // The sclera as a scattering medium: what the coat transmits walks in it.
-  if (sclera_medium_ && row.surface == Surface::sclera)
-    return radiance + shade_subsurface(hit, d, beta_d * (1.0 - f), st, rng);
+  // The sclera as a scattering medium: what the coat transmits walks in it. The conjunctiva's
+  // layer (vessels, limbal band) is applied at the entry point for both of its passes: the
+  // walk's lateral spread (a transport mean free path, ~0.2 mm) does not reach it.
+  if (sclera_medium_ && row.surface == Surface::sclera) {
+    const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
+    const double layer = sclera_texture_.uniform() ? 1.0 : sclera_texture_.relative_reflectance(eye.to_eye(hit.point));
+    return radiance + shade_subsurface(hit, d, beta_d * (1.0 - f) * layer, st, rng);
+  }
 
   // Next-event estimation: each LED by the solid angle of its sphere, MIS with the BSDF.
   const bool bounce_follows = st.bounces + 1 <= settings_.max_bounces;

@@ -131,7 +131,8 @@ double IrisTexture::relative_reflectance(double s, double phi) const {
   return a + ty * (b - a);
 }
 
-ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeGeometry& geometry) {
+ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeGeometry& geometry)
+    : conjunctiva_(params.conjunctiva, geometry) {
   if (params.sclera_image.empty()) return;
   image_ = {params.sclera_image_width, params.sclera_image_height, params.sclera_image};
   if (image_.width < 1 || image_.height < 1 ||
@@ -162,10 +163,11 @@ ScleraTexture::ScleraTexture(const MaterialParameters& params, const model::EyeG
 }
 
 double ScleraTexture::relative_reflectance(const core::Vec3& p_eye) const {
-  if (uniform() || p_eye.z() <= 0.0) return 1.0;
+  const double layer = conjunctiva_.clear() ? 1.0 : conjunctiva_.relative_reflectance(p_eye);
+  if (!has_image() || p_eye.z() <= 0.0) return layer;
   const double x = centre_px_.x() + px_per_mm_ * p_eye.x(), y = centre_px_.y() - px_per_mm_ * p_eye.y();
-  if (x < 0.0 || y < 0.0 || x > image_.width || y > image_.height) return 1.0;
-  return scale_ * bilinear_clamped(image_, x, y);
+  if (x < 0.0 || y < 0.0 || x > image_.width || y > image_.height) return layer;
+  return layer * scale_ * bilinear_clamped(image_, x, y);
 }
 
 }  // namespace eyeray::render

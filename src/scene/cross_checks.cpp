@@ -83,6 +83,19 @@ void check_sensor_against_camera(const sensor::SensorParameters& sensor, const m
                  "give sensor.pixel_pitch_um in [0.1, 100]");
 }
 
+double check_render_wavelength(const SceneDescription& scene, Problems& problems) {
+  const bool from_sensor = scene.sensor.has_value();
+  if (!from_sensor && scene.leds.empty()) return model::LedParameters{}.wavelength_nm;
+  const double wavelength_nm = from_sensor ? scene.sensor->wavelength_nm : scene.leds.front().wavelength_nm;
+  const std::string source = from_sensor ? "sensor.wavelength_nm" : "leds[0].wavelength_nm";
+  for (std::size_t i = 0; i < scene.leds.size(); ++i)
+    if (scene.leds[i].wavelength_nm != wavelength_nm)
+      problems.add("leds[" + std::to_string(i) + "].wavelength_nm = " + show_number(scene.leds[i].wavelength_nm) +
+                   ": must equal " + source + " = " + show_number(wavelength_nm) +
+                   " (the render is monochrome: one wavelength for every LED" + (from_sensor ? " and the sensor" : "") + ")");
+  return wavelength_nm;
+}
+
 void check_motion_against_sensor(const std::optional<sensor::SensorParameters>& sensor, Problems& problems) {
   if (sensor && sensor->auto_exposure_target_dn)
     problems.add("sensor.auto_exposure: with motion the exposure decides the blur, so it cannot be chosen after "

@@ -28,17 +28,20 @@ SceneDescription parse_scene(const Json& document, const std::filesystem::path& 
     check_head_places_eye(document, problems);
   }
   parse_camera(root.object("camera"), scene.eye.position_mm, scene);
-  const auto leds = root.array("leds");
-  for (std::size_t i = 0; i < leds.size(); ++i) {
-    scene.leds.push_back(parse_led(ObjectReader(leds[i], "leds[" + std::to_string(i) + "]", problems),
-                                   scene.camera, scene.eye.position_mm));
-  }
-  scene.truth = parse_truth(root.object("truth"));
-  parse_render(root.object("render"), base_directory, scene);
+  // The sensor before the LEDs: its wavelength is theirs by default (one wavelength).
   if (root.has("sensor")) {
     scene.sensor = parse_sensor(root.object("sensor"));
     check_sensor_against_camera(*scene.sensor, scene.camera, problems);
   }
+  const auto leds = root.array("leds");
+  for (std::size_t i = 0; i < leds.size(); ++i) {
+    scene.leds.push_back(parse_led(ObjectReader(leds[i], "leds[" + std::to_string(i) + "]", problems),
+                                   scene.camera, scene.eye.position_mm,
+                                   scene.sensor ? scene.sensor->wavelength_nm : model::LedParameters{}.wavelength_nm));
+  }
+  const double wavelength_nm = check_render_wavelength(scene, problems);
+  scene.truth = parse_truth(root.object("truth"));
+  parse_render(root.object("render"), base_directory, wavelength_nm, scene);
   if (root.has("motion")) {
     scene.motion = parse_motion(root.object("motion"), scene.sensor);
     check_motion_against_sensor(scene.sensor, problems);

@@ -9,12 +9,23 @@
 #include <string>
 #include <vector>
 
+#include "eyeray/render/conjunctiva.hpp"
 #include "eyeray/render/skin_detail.hpp"
 
 namespace eyeray::render {
 
-/// Index of the tear film (air side of the cornea and sclera), after Patel & Tutchenko 2019.
-inline constexpr double tear_film_index_default = 1.337;
+/// Index of the tear film (the air side of the cornea and of the sclera) at a wavelength (nm):
+/// the Cauchy fit n = A + B/l^2 + C/l^4 + D/l^6 of gkaModelEye (Aguirre 2019), which takes
+/// its coefficients from Campbell 2010 (JOSA A 27, 730) and the form from Atchison & Smith
+/// 2005, which finds it safe to extrapolate into the near infrared (nir-optics.md section 4):
+/// 1.3347 at 589 nm, 1.3288 at 850 nm, 1.3277 at 940 nm. Tears' measured mean index in
+/// visible light is 1.337 (Patel & Tutchenko 2019).
+constexpr double tear_film_index_at(double wavelength_nm) {
+  const double l2 = wavelength_nm * wavelength_nm;
+  return 1.321631 + 6.070796e3 / l2 - 7.062305e8 / (l2 * l2) + 6.147861e13 / (l2 * l2 * l2);
+}
+/// At the default wavelength, 850 nm.
+inline constexpr double tear_film_index_default = tear_film_index_at(850.0);
 
 /// The sclera as a subsurface-scattering medium under its coat (subsurface.hpp,
 /// docs/rendering.md); off: the Lambertian base. Coefficients per mm; chosen by appearance (no
@@ -33,6 +44,8 @@ struct MaterialParameters {
   double tear_film_index = tear_film_index_default;
   double sclera_albedo = 0.42;  ///< a quarter darker than the skin, as in NIR images (appearance parameter)
   ScleraScatteringParameters sclera_scattering;
+  /// The conjunctiva over the sclera: its vessels and the limbal band (conjunctiva.hpp).
+  ConjunctivaParameters conjunctiva;
   double iris_albedo = 0.35;
   /// The iris's pigmentation, 0 (very light, blue) to 1 (very dark brown): when given, it sets
   /// iris_albedo (iris_albedo_of_melanin) and the contrast of the pigmented features of the

@@ -3,11 +3,11 @@
 //
 // - Cornea: a smooth dielectric. Its geometry refracts with the eye's single-surface index
 //   (keratometric 1.3375 of Le Grand's reduced eye, the index the ground truth uses); its
-//   reflectance (the glints) is that of the air / tear-film interface, index 1.337, the mean
-//   refractive index of harvested human tears (Patel & Tutchenko, "The refractive index of
-//   the human cornea: a review", Contact Lens & Anterior Eye 42, 2019). Tears are mostly
-//   water, whose index falls by about 0.005 from 589 to 850 nm (Hale & Querry, Appl. Opt.
-//   12, 1973); the 589-nm value is used, a 0.3 % change of the reflectance.
+//   reflectance (the glints) is that of the air / tear-film interface, at the tear film's
+//   index at the render's wavelength: 1.3288 at 850 nm by the Cauchy fit of
+//   tear_film_index_at (Campbell 2010 via gkaModelEye; material_parameters.hpp), against
+//   1.337, the mean index of harvested human tears in visible light (Patel & Tutchenko,
+//   Contact Lens & Anterior Eye 42, 2019): the glints 4 % dimmer than at 1.337.
 // - Sclera: a Lambertian base under the same smooth tear-film coat (the wet eye's scleral
 //   highlights): specular reflectance F(cos_i), and a diffuse lobe
 //     f_d = albedo (1 - F(cos_i)) (1 - F(cos_o)) / (pi (1 - F_avg)),
@@ -40,6 +40,7 @@
 #include "eyeray/model/eye.hpp"
 #include "eyeray/render/frontal_texture.hpp"
 #include "eyeray/render/iris_texture.hpp"
+#include "eyeray/render/conjunctiva.hpp"
 #include "eyeray/render/material_parameters.hpp"
 #include "eyeray/render/skin_detail.hpp"
 
@@ -71,14 +72,18 @@ class IrisTexture {
 /// that a frontal photograph's sclera lands where it was. Normalised to mean 1 over the image's
 /// pixels that show sclera (between the limbus's and the eyeball's radii, k times theirs in
 /// mm; all pixels beyond the iris's radius if none lie there); 1 beyond the image and behind
-/// the eyeball's equator (p_eye.z <= 0).
+/// the eyeball's equator (p_eye.z <= 0). Times the conjunctiva's factor (its vessels and the
+/// limbal band, conjunctiva.hpp).
 class ScleraTexture {
  public:
   ScleraTexture(const MaterialParameters& params, const model::EyeGeometry& geometry);
-  bool uniform() const { return image_.pixels.empty(); }
+  bool uniform() const { return !has_image() && conjunctiva_.clear(); }
+  bool has_image() const { return !image_.pixels.empty(); }
   double relative_reflectance(const core::Vec3& p_eye) const;
+  const Conjunctiva& conjunctiva() const { return conjunctiva_; }
 
  private:
+  Conjunctiva conjunctiva_;
   FloatImage image_;
   core::Vec2 centre_px_ = core::Vec2::Zero();
   double px_per_mm_ = 0.0, scale_ = 1.0;  // scale_: 1 / the mean over its sclera

@@ -7,7 +7,7 @@ namespace eyeray::scene::sections {
 using core::Vec3;
 
 model::LedParameters parse_led(ObjectReader r, const model::CameraParameters& camera,
-                               const Vec3& eye_position) {
+                               const Vec3& eye_position, double default_wavelength_nm) {
   const model::LedParameters defaults;
   model::LedParameters led;
   // Default: 10 mm beside the lens, to the image's right (camera +x): a near-axis LED.
@@ -20,7 +20,7 @@ model::LedParameters parse_led(ObjectReader r, const model::CameraParameters& ca
   // below 3.2e9 mW/(sr mm^2) for every allowed intensity, finite in the float images.
   led.radius_mm = r.number("radius_mm", defaults.radius_mm, {0.01, 50.0});
   led.radiant_intensity_mw_sr = r.number("radiant_intensity_mw_sr", defaults.radiant_intensity_mw_sr, {0.0, 1e6});
-  led.wavelength_nm = r.number("wavelength_nm", defaults.wavelength_nm, {700.0, 1100.0});
+  led.wavelength_nm = r.number("wavelength_nm", default_wavelength_nm, {700.0, 1100.0});
   if (direction && target) {
     r.problems().add(r.path_of("aim_direction") +
                      ": give either aim_direction or aim_target_mm, not both");

@@ -14,7 +14,8 @@
 
 namespace eyeray::scene::sections {
 
-void parse_render(ObjectReader r, const std::filesystem::path& base_directory, SceneDescription& scene) {
+void parse_render(ObjectReader r, const std::filesystem::path& base_directory, double wavelength_nm,
+                  SceneDescription& scene) {
   const SceneDescription defaults;
   render::RenderSettings& rs = scene.render;
   rs.samples_per_pixel = r.integer("samples_per_pixel", defaults.render.samples_per_pixel, 1, 1 << 20);
@@ -51,7 +52,8 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
 
   ObjectReader m = r.object("materials");
   render::MaterialParameters& mp = scene.materials;
-  mp.tear_film_index = m.number("tear_film_index", mp.tear_film_index, {1.0, 3.0});
+  // The tear film's index at the render's one wavelength (its dispersion, Cauchy's fit).
+  mp.tear_film_index = m.number("tear_film_index", render::tear_film_index_at(wavelength_nm), {1.0, 3.0});
   mp.sclera_albedo = m.number("sclera_albedo", mp.sclera_albedo, {0.0, 1.0});
   {
     // The sclera as a scattering medium (docs/rendering.md): its absorption is given, or
@@ -274,6 +276,22 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
         }
       }
     }
+  }
+  {
+    // The conjunctiva's vessels and the limbal band (conjunctiva.hpp); a sclera image brings
+    // its own, so with one they are off unless asked for.
+    ObjectReader c = m.object("conjunctiva");
+    auto& p = mp.conjunctiva;
+    const bool image = m.has("sclera_image");
+    p.vessels = c.boolean("vessels", !image);
+    p.vessel_seed = static_cast<std::uint64_t>(c.integer("vessel_seed", static_cast<int>(p.vessel_seed), 0, 2147483647));
+    p.vessel_density = c.number("vessel_density", p.vessel_density, {0.0, 4.0});
+    p.vessel_diameter_mm = c.number("vessel_diameter_mm", p.vessel_diameter_mm, {0.01, 0.3});
+    p.vessel_blur_mm = c.number("vessel_blur_mm", p.vessel_blur_mm, {0.0, 1.0});
+    p.blood_absorption_per_mm = c.number("blood_absorption_per_mm", p.blood_absorption_per_mm, {0.0, 10.0});
+    p.limbal_band_mm = c.number("limbal_band_mm", p.limbal_band_mm, {0.0, 3.0});
+    p.limbal_ring_darkening = c.number("limbal_ring_darkening", image ? 0.0 : p.limbal_ring_darkening, {0.0, 1.0});
+    c.finish();
   }
   m.finish();
   r.finish();

@@ -29,12 +29,15 @@ void check_eye(const model::EyeParameters& eye, Problems& problems);
 void parse_head(ObjectReader r, SceneDescription& scene);
 /// `camera`; the default look-at point is the eye's centre.
 void parse_camera(ObjectReader r, const core::Vec3& eye_position, SceneDescription& scene);
-/// `leds[i]`; the default position is beside the camera's lens, the default aim the eye.
+/// `leds[i]`; the default position is beside the camera's lens, the default aim the eye, the
+/// default wavelength the sensor's (`default_wavelength_nm`).
 model::LedParameters parse_led(ObjectReader r, const model::CameraParameters& camera,
-                               const core::Vec3& eye_position);
+                               const core::Vec3& eye_position, double default_wavelength_nm);
 truth::Options parse_truth(ObjectReader r);
-/// `render` with its `materials` (an iris image is read relative to `base_directory`).
-void parse_render(ObjectReader r, const std::filesystem::path& base_directory, SceneDescription& scene);
+/// `render` with its `materials` (an iris image is read relative to `base_directory`; the
+/// tear film's default index is its index at `wavelength_nm`, the render's wavelength).
+void parse_render(ObjectReader r, const std::filesystem::path& base_directory, double wavelength_nm,
+                  SceneDescription& scene);
 sensor::SensorParameters parse_sensor(ObjectReader r);
 /// `motion`; with a sensor its exposure is the sensor's.
 MotionDescription parse_motion(ObjectReader r, const std::optional<sensor::SensorParameters>& sensor);
@@ -53,6 +56,9 @@ void check_head_places_eye(const Json& document, Problems& problems);
 /// What the sensor needs of the camera: a lens that collects light, and the pixel's size.
 void check_sensor_against_camera(const sensor::SensorParameters& sensor, const model::CameraParameters& camera,
                                  Problems& problems);
+/// The render is monochrome: every LED shines at the render's one wavelength, the sensor's
+/// when there is one, else the first LED's, else 850 nm; returns it.
+double check_render_wavelength(const SceneDescription& scene, Problems& problems);
 /// With motion the exposure decides the blur: no auto-exposure.
 void check_motion_against_sensor(const std::optional<sensor::SensorParameters>& sensor, Problems& problems);
 /// The face's needs: lids, and for the procedural head both eyes where its face is made for them.
