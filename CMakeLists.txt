@@ -95,7 +95,7 @@ eyeray_module(truth
 eyeray_module(render
   SOURCES src/render/embree_scene.cpp src/render/coverage.cpp src/render/sampling.cpp
           src/render/cornea_lighting.cpp src/render/iris_texture.cpp src/render/iris_relief.cpp src/render/skin_detail.cpp
-          src/render/materials.cpp src/render/subsurface.cpp src/render/frontal_texture.cpp src/render/camera_rays.cpp src/render/integrator.cpp
+          src/render/materials.cpp src/render/subsurface.cpp src/render/frontal_texture.cpp src/render/camera_rays.cpp src/render/fundus.cpp src/render/integrator.cpp
   DEPENDS model
   PRIVATE_LIBS embree TBB::tbb)
 eyeray_module(sensor

@@ -124,7 +124,7 @@ std::string bright_pupil_scene(const std::string& motion, int width = 200, int h
     "leds": [],
     "render": {"samples_per_pixel": )" + std::to_string(spp) +
          R"(, "shading_samples_per_pixel": 0, "background_radiance": 1.0, "max_bounces": 1,
-               "materials": {"iris_albedo": 0.0, "sclera_albedo": 0.0, "pupil_albedo": PUPIL}})" +
+               "materials": {"iris_albedo": 0.0, "sclera_albedo": 0.0, "fundus_reflectance": PUPIL}})" +
          (motion.empty() ? "" : ", \"motion\": " + motion) + "}";
 }
 

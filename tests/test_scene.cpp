@@ -1143,7 +1143,7 @@ TEST(SceneRender, DefaultsAndValues) {
       "shading_samples_per_pixel": 0,
       "depth_of_field": false, "background_radiance": 0.5, "coverage_samples_per_axis": 2,
       "white_radiance": 0.01, "materials": {"sclera_albedo": 0.7, "iris_albedo": 0.2,
-      "pupil_albedo": 0, "iris_texture": "dark", "iris_texture_seed": 4, "tear_film_index": 1.4}}})");
+      "fundus_reflectance": 0, "iris_texture": "dark", "iris_texture_seed": 4, "tear_film_index": 1.4}}})");
   EXPECT_EQ(e.render.samples_per_pixel, 3);
   EXPECT_EQ(e.render.shading_samples_per_pixel, 0);
   EXPECT_EQ(e.render.seed, 9u);
@@ -1155,7 +1155,7 @@ TEST(SceneRender, DefaultsAndValues) {
   EXPECT_EQ(*e.white_radiance, 0.01);
   EXPECT_EQ(e.materials.sclera_albedo, 0.7);
   EXPECT_EQ(e.materials.iris_albedo, 0.2);
-  EXPECT_EQ(e.materials.pupil_albedo, 0.0);
+  EXPECT_EQ(e.materials.fundus_reflectance, 0.0);
   EXPECT_EQ(e.materials.iris_texture, "dark");
   EXPECT_EQ(e.materials.iris_texture_seed, 4u);
   EXPECT_EQ(e.materials.tear_film_index, 1.4);

@@ -13,8 +13,10 @@
 // - an LED lighting a diffuse point outside the eye (sclera) directly: next-event estimation
 //   by the LED's solid angle, combined by MIS with BSDF sampling (weight 1 when no bounce
 //   follows, since BSDF sampling then cannot find it);
-// - an LED lighting a diffuse point inside the cornea (iris, pupil) through one refraction:
+// - an LED lighting a diffuse point inside the cornea (iris) through one refraction:
 //   MNEE only;
+// - an LED in the pupil's blur cone (the fundus's reflection, shade_pupil): by the exact
+//   overlap of the cone with the LED's cap; the cone's traced direction counts no LED;
 // - not counted: a path from a diffuse point that meets an LED after any other specular
 //   chain: an LED reflected by the cornea or by the sclera's coat onto a diffuse surface,
 //   light through both walls of the cornea, light internally reflected in the cornea. These
@@ -33,6 +35,7 @@
 
 #include "eyeray/core/sobol.hpp"
 #include "eyeray/render/cornea_lighting.hpp"
+#include "eyeray/render/fundus.hpp"
 #include "eyeray/render/optics.hpp"
 #include "eyeray/render/sampling.hpp"
 
@@ -93,6 +96,11 @@ struct Integrator::PathState {
   const model::Eye* const* eyes = nullptr;       // in motion: the eyes at it
   const model::RigidDisplacement* head = nullptr;  // in motion: the head's displacement since t = 0
   Vec3 last_point = Vec3::Zero();       // the last diffuse vertex
+  double path_mm = 0.0;                 // distance travelled since the camera or the last diffuse vertex
+  bool entered_cornea = false;          // the path entered a cornea from the air since then: where, how
+  Vec3 entry_point = Vec3::Zero();      // ... the point on the cornea
+  Vec3 entry_direction = Vec3::Zero();  // ... the direction in the air before it
+  double entry_path_mm = 0.0;           // ... and the distance travelled to it
   int bounces = 0;                      // diffuse vertices so far
   int splits = 0;
   int events = 0;
@@ -178,6 +186,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       if (!st.inside) radiance += beta * settings_.environment.radiance(d.x(), d.y(), d.z());
       return radiance;
     }
+    st.path_mm += hit->t;
     const double d_dot_n = d.dot(hit->normal);
     const SurfaceRow& row = surface_row(hit->surface);
     if (row.dark_behind && d_dot_n > 0.0) return radiance;  // the eye's dark interior
@@ -202,6 +211,8 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
         return radiance + shade_coated_diffuse(*hit, row, d, beta, st, rng);
       case Shading::through_cornea:
         return radiance + shade_through_cornea(*hit, row, d, beta, st, rng);
+      case Shading::fundus:
+        return radiance + shade_pupil(*hit, beta, st, rng);
       case Shading::dielectric: {
         const Vec3& n = hit->normal;  // outward
         const Vec3 reflected = reflect(d, n);
@@ -209,6 +220,11 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
           // From the air: reflect (tear film) or refract into the eye.
           const double f = fresnel_dielectric(-d_dot_n, 1.0, materials_.tear_film_index);
           const auto refracted = refract(d, n, 1.0 / n_eye);
+          // Where the pupil's blur cone will have its apex (shade_pupil).
+          st.entered_cornea = true;
+          st.entry_point = hit->point;
+          st.entry_direction = d;
+          st.entry_path_mm = st.path_mm;
           if (st.camera_chain && st.splits < max_splits) {
             PathState both = st;
             both.led_not_sampled = false;
@@ -417,6 +433,8 @@ double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double
   next.last_bsdf_pdf = 0.0;
   next.last_point = end.point;
   next.inside = false;
+  next.path_mm = 0.0;
+  next.entered_cornea = false;
   ++next.bounces;
   ++next.events;
   return radiance + trace(end.point, end.direction, next_beta, next, rng);
@@ -463,7 +481,7 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   }
   double radiance = 0.0;
   // The LEDs through the cornea: manifold next-event estimation, itself subject to roulette
-  // where the reflected light is faint (the dark pupil): evaluated with probability q and
+  // where the reflected light is faint (a dark iris): evaluated with probability q and
   // weighted 1 / q.
   double direct_weight = beta;
   const double q_direct = settings_.russian_roulette
@@ -542,6 +560,103 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
 }
 
+double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st, core::Pcg32& rng) const {
+  // The pupil is the opening of the eye's optics: what it sends back along the path is the
+  // fundus's diffuse reflection of the light the eye receives over the blur cone around the
+  // path's direction out of the eye (fundus.hpp; docs/rendering.md, "The pupil"). The cone's
+  // apex is where the path entered the cornea from the air.
+  if (!st.shade_diffuse || !st.entered_cornea || materials_.fundus_reflectance == 0.0) return 0.0;
+  if (st.camera_chain) {
+    beta *= st.shading_weight;
+    st.roulette_scale = st.shading_weight;
+  }
+  if (!roulette_faint(beta, roulette_on() * faint_throughput * st.roulette_scale, rng)) return 0.0;
+  const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
+  const auto& g = eye.geometry();
+  const double n_eye = g.cornea_refractive_index;
+  const double r_ent = entrance_pupil_magnification(g) * g.pupil_radius_mm;
+  // Radiance in the aqueous (n^2: beta carries the way out's T / n^2).
+  const double gain = n_eye * n_eye * fundus_gain(materials_.fundus_reflectance, r_ent);
+  const double alpha = fundus_blur_half_angle(r_ent, st.entry_path_mm, materials_.accommodation_dioptres,
+                                              core::deg_to_rad(materials_.fundus_blur_deg));
+  const double cone_sr = cap_solid_angle(alpha);
+  const double cos_alpha = std::cos(alpha);
+  const Vec3& p = st.entry_point;
+  const Vec3 axis = -st.entry_direction;  // out of the eye, back along the path
+  const Vec3 normal = (p - eye.cornea_centre_world()).normalized();
+  Vec3 t_axis, b_axis;
+  orthonormal_basis(axis, t_axis, b_axis);
+  auto in_cone = [&](const Vec2& u) {
+    const Vec3 l = sample_uniform_cone(u, cos_alpha);
+    return unit(l.x() * t_axis + l.y() * b_axis + l.z() * axis);
+  };
+  auto transmission_in = [&](const Vec3& w) {
+    const double c = w.dot(normal);
+    return c > 0.0 ? 1.0 - fresnel_dielectric(c, 1.0, materials_.tear_film_index) : 0.0;
+  };
+  double radiance = 0.0;
+  // The LEDs, exactly: each covers the share overlap / cone of the cone (the overlap of two
+  // caps), seen through the cornea's transmission along its direction and visible along a
+  // direction drawn uniformly in the overlap (rejection from the smaller cap).
+  for (std::size_t j = 0; j < leds_.size(); ++j) {
+    const model::Led& led = leds_[j];
+    const Vec3 to_led = led.position_world() - p;
+    const double dist = to_led.norm(), a = led.parameters().radius_mm;
+    if (!(dist > a)) continue;
+    const Vec3 w_c = to_led / dist;
+    const double beta_led = std::asin(a / dist);
+    const double gamma = std::acos(std::clamp(w_c.dot(axis), -1.0, 1.0));
+    const double overlap = cap_overlap_solid_angle(alpha, beta_led, gamma);
+    if (overlap <= 0.0) continue;
+    // A direction in the overlap: drawn in the smaller cap until it lies in the other too.
+    const bool led_smaller = beta_led <= alpha;
+    const double cos_led = std::cos(beta_led);
+    Vec3 lt, lb;
+    orthonormal_basis(w_c, lt, lb);
+    std::optional<Vec3> w;
+    for (int tries = 0; tries < 32 && !w; ++tries) {
+      const Vec2 u(rng.next_double(), rng.next_double());
+      Vec3 v;
+      if (led_smaller) {
+        const Vec3 l = sample_uniform_cone(u, cos_led);
+        v = unit(l.x() * lt + l.y() * lb + l.z() * w_c);
+        if (v.dot(axis) >= cos_alpha) w = v;
+      } else {
+        v = in_cone(u);
+        if (v.dot(w_c) >= cos_led) w = v;
+      }
+    }
+    if (!w) w = w_c;  // an overlap below 1/32 of the smaller cap (a sliver): the centre's visibility
+    const double t_in = transmission_in(*w);
+    if (t_in == 0.0) continue;
+    const auto t_led = core::first_sphere_hit(p, *w, led.position_world(), a);
+    const double t_max = t_led ? *t_led : dist - a;
+    if (tracer_.occluded(p, *w, 1e-7, t_max * (1.0 - 1e-9), st.instant)) continue;
+    radiance += beta * gain * t_in * led_radiance(led, -*w) * overlap / cone_sr;
+  }
+  // Everything else the eye sees in the cone (the environment, the lit face, the other eye):
+  // one direction uniform in the cone, traced out of the eye as a bounce; an LED it meets
+  // counts nothing (counted above).
+  if (st.bounces + 1 > settings_.max_bounces) return radiance;
+  const Vec3 w = in_cone({rng.next_double(), rng.next_double()});
+  const double t_in = transmission_in(w);
+  if (t_in == 0.0) return radiance;
+  PathState next = st;
+  next.camera_chain = false;
+  next.specular_since_diffuse = false;
+  next.last_bsdf_pdf = 0.0;
+  next.led_not_sampled = false;
+  next.last_point = p;
+  next.inside = false;
+  next.entered_cornea = false;
+  next.path_mm = 0.0;
+  // Roulette downstream compares the throughput with the fundus's small gain taken out.
+  next.roulette_scale = st.roulette_scale * gain * t_in;
+  ++next.bounces;
+  ++next.events;
+  return radiance + trace(p, w, beta * gain * t_in, next, rng);
+}
+
 double Integrator::diffuse_bounce(const Vec3& point, const Vec3& n, const Vec3& local, double beta,
                                   const PathState& st, bool inside, core::Pcg32& rng) const {
   PathState next = st;
@@ -551,6 +666,8 @@ double Integrator::diffuse_bounce(const Vec3& point, const Vec3& n, const Vec3& 
   next.led_not_sampled = false;
   next.last_point = point;
   next.inside = inside;
+  next.path_mm = 0.0;
+  next.entered_cornea = false;
   ++next.bounces;
   ++next.events;
   return trace(point, to_world(local, n), beta, next, rng);

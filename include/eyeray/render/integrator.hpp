@@ -101,6 +101,9 @@ class Integrator {
   /// (the iris with its relief: iris_relief.hpp).
   double shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, const core::Vec3& direction,
                               double throughput, PathState state, core::Pcg32& rng) const;
+  /// The pupil at `hit`: the fundus's reflection of the light the eye receives over the blur
+  /// cone around the path's direction out of the eye (fundus.hpp, docs/rendering.md).
+  double shade_pupil(const SurfaceHit& hit, double throughput, PathState state, core::Pcg32& rng) const;
   /// The path's next vertex after a cosine-weighted diffuse bounce from `point` (normal n)
   /// in the local direction `local`, carrying `throughput`; `inside`: in the eye's medium.
   double diffuse_bounce(const core::Vec3& point, const core::Vec3& n, const core::Vec3& local, double throughput,

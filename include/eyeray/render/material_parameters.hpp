@@ -38,7 +38,13 @@ struct MaterialParameters {
   /// iris_albedo (iris_albedo_of_melanin) and the contrast of the pigmented features of the
   /// procedural iris; absent, iris_albedo applies as given (docs/rendering.md).
   std::optional<double> iris_melanin;
-  double pupil_albedo = 0.01;
+  /// The pupil: the eye's optics and fundus behind it (fundus.hpp; docs/rendering.md, "The
+  /// pupil"). The fundus's equivalent reflectance (Delori & Pflibsen 1989: 10.4-12.5 % at
+  /// 805 nm), the eye's accommodation (dioptres; 0: focused at infinity) and the angular
+  /// radius of the fundus's own spread of the light (degrees; by appearance).
+  double fundus_reflectance = 0.12;
+  double accommodation_dioptres = 0.0;
+  double fundus_blur_deg = 2.0;
   double skin_albedo = 0.55;  ///< the eyelids' skin, Lambertian (appearance parameter)
   double eyelash_albedo = 0.12;  ///< the lashes' hair, Lambertian (appearance parameter)
   SkinDetailParameters skin_detail;  ///< pores and fine lines (bump map; depths 0: smooth skin)

@@ -18,7 +18,7 @@ enum class Surface : std::uint8_t {
   cornea,  ///< the corneal sphere inside the limbus (from outside or inside)
   sclera,  ///< the eyeball sphere outside the corneal sphere (from outside or inside)
   iris,    ///< the iris plane between pupil and iris radius
-  pupil,   ///< the pupil disc in the iris plane (the opening to the dark interior)
+  pupil,   ///< the pupil disc in the iris plane (the opening to the eye's optics and fundus)
   led,     ///< an LED's emitting sphere
   skin,    ///< a triangle mesh of the face (eyelids), with interpolated smooth normals
   hair,    ///< a hair of the face (an eyelash)
@@ -72,6 +72,7 @@ enum class Shading : std::uint8_t {
   dielectric,      ///< the cornea: Fresnel reflection and refraction into the eye
   coated_diffuse,  ///< Lambertian under a smooth coat or none, lit by next-event estimation
   through_cornea,  ///< Lambertian inside the cornea, lit through it (manifold NEE)
+  fundus,          ///< the pupil: the eye's optics and the fundus's diffuse reflection behind it (fundus.hpp)
 };
 /// The smooth coat over a coated_diffuse surface.
 enum class Coat : std::uint8_t { none, tear_film };
@@ -127,8 +128,7 @@ inline constexpr std::array<SurfaceRow, surface_count> surface_rows{{
      .label = Label::iris, .margin_label = Label::iris, .seen_through_cornea = true},
     {.surface = Surface::pupil, .name = "pupil", .shape = Shape::iris_plane,
      .radius = &model::EyeGeometry::pupil_radius_mm, .anchor = &EyePose::pupil_centre,
-     .of_eye = true, .shading = Shading::through_cornea,
-     .albedo = &MaterialParameters::pupil_albedo, .dark_behind = true,
+     .of_eye = true, .shading = Shading::fundus, .dark_behind = true,
      .label = Label::pupil, .margin_label = Label::pupil, .seen_through_cornea = true},
     {.surface = Surface::led, .name = "led", .shape = Shape::sphere, .shading = Shading::emitter,
      .label = Label::led, .margin_label = Label::led},

@@ -82,7 +82,16 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, S
                        show_number(render::iris_albedo_of_melanin(*mp.iris_melanin)) + "); give one of them");
     mp.iris_albedo = render::iris_albedo_of_melanin(*mp.iris_melanin);
   }
-  mp.pupil_albedo = m.number("pupil_albedo", mp.pupil_albedo, {0.0, 1.0});
+  // The pupil is the eye's optics and fundus (docs/rendering.md, "The pupil"); the paint
+  // disc's albedo of before is refused rather than ignored or added.
+  if (const Json* old = m.get("pupil_albedo"))
+    m.problems().add(m.path_of("pupil_albedo") + " = " + show(*old) +
+                     ": removed: the pupil is the eye's optics and fundus now; set " + m.path_of("fundus_reflectance") +
+                     " (0.12), accommodation_dioptres and fundus_blur_deg instead (a bright pupil needs an LED near "
+                     "the camera's axis; docs/rendering.md, \"The pupil\")");
+  mp.fundus_reflectance = m.number("fundus_reflectance", mp.fundus_reflectance, {0.0, 1.0});
+  mp.accommodation_dioptres = m.number("accommodation_dioptres", mp.accommodation_dioptres, {0.0, 20.0});
+  mp.fundus_blur_deg = m.number("fundus_blur_deg", mp.fundus_blur_deg, {0.0, 20.0});
   mp.skin_albedo = m.number("skin_albedo", mp.skin_albedo, {0.0, 1.0});
   mp.eyelash_albedo = m.number("eyelash_albedo", mp.eyelash_albedo, {0.0, 1.0});
   {
