@@ -241,11 +241,9 @@ TEST(Fundus, CoaxialLedGivesABrightPupilAndAnOffAxisOneADarkPupil) {
         // The LED covers its share of the cone, and hides the environment there.
         const double share = (1.0 - std::cos(beta)) / (1.0 - std::cos(alpha));
         want += gain(rho, s) * t_out * (t_in_led * l_led - t_out * env) * share;
-      } else
+      } else {
         ASSERT_GT(gamma, alpha + beta);  // the test's two cases: inside, or clear of the cone
       }
-      if (std::abs(got[i] / want - 1.0) > 1e-3)
-        std::cout << "  pixel " << p.x << ", " << p.y << ": " << got[i] << " vs " << want << "\n";
       worst = std::max(worst, std::abs(got[i] / want - 1.0));
       mean_got += got[i];
       mean_want += want;
