@@ -113,9 +113,9 @@ TEST(HeadMotion, RotationIsTheExponentialOfTheAngularVelocity) {
 }
 
 // A bare eye lit by a uniform environment alone, with a black iris and sclera and a white
-// pupil disc, seen by a pinhole: the image of the pupil is bright, everything else is the
-// cornea's faint mirror image of the environment, which a render with a black pupil (the
-// same seeds, so the same camera paths) removes exactly.
+// fundus (reflectance 1) behind the pupil, seen by a pinhole: the image of the pupil is the
+// fundus's glow, everything else is the cornea's faint mirror image of the environment, which
+// a render with a black fundus (the same seeds, so the same camera paths) removes exactly.
 std::string bright_pupil_scene(const std::string& motion, int width = 200, int height = 160, int spp = 64) {
   return R"({"camera": {"position_mm": [6, -4, 70], "look_at_mm": [0, 0, 10], "resolution_px": [)" +
          std::to_string(width) + ", " + std::to_string(height) +
@@ -134,7 +134,7 @@ std::string with_pupil(std::string json, double albedo) {
   return json;
 }
 
-/// The pupil's image: the white-pupil render minus the black-pupil render.
+/// The pupil's image: the white-fundus render minus the black-fundus render.
 std::vector<double> pupil_image(const std::string& json) {
   const auto white = render_description(describe(with_pupil(json, 1.0)));
   const auto black = render_description(describe(with_pupil(json, 0.0)));
