@@ -852,7 +852,7 @@ TEST(Render, EmptyPixelBoundIsConservative) {
   EXPECT_GT(near_misses, 0);  // the bound is tested close to the geometry, not only far away
 }
 
-// Russian roulette (faint branches, bounces, the pupil's faint MNEE) is unbiased: against
+// Russian roulette (faint branches, bounces, the pupil's faint glow) is unbiased: against
 // the same renderer with roulette off, block means on a dark iris, the pupil and the sclera
 // agree within 4 standard errors. A dark iris (albedo 0.05) and a bright background make the
 // roulette act on the iris's bounces and on the pupil's direct light.
