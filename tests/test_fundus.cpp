@@ -30,8 +30,7 @@ constexpr double pi = 3.14159265358979323846;
 // The overlap of caps (a around axis A, b around axis B, c apart) as a quadrature over cap b
 // in polar coordinates about B: a ring at polar angle t lies in cap a over the azimuths where
 // cos t cos c + sin t sin c cos phi >= cos a.
-double overlap_by_quadrature(double a, double b, double c) {
-  const int n = 400000;
+double overlap_by_quadrature(double a, double b, double c, int n = 400000) {
   double sum = 0.0;
   for (int i = 0; i < n; ++i) {
     const double t = (i + 0.5) * b / n;
@@ -206,15 +205,16 @@ TEST(Fundus, UniformEnvironmentGivesTheClosedForm) {
 // An LED 3 mm beside the camera, 300 mm away (0.6 degrees from the camera as the eye sees it),
 // inside the blur cone (2 degrees, and the defocus): the bright pupil,
 //   rho_f (r_ent / f)^2 T_out T_in L_LED (1 - cos beta) / (1 - cos alpha),
-// beta the LED's angular radius, alpha the cone's; moved 30 mm aside (5.7 degrees), the
-// pupil has only the environment's term.
+// beta the LED's angular radius, alpha the cone's; 10.3 mm aside (2.05 degrees) on the cone's
+// edge, the share by a quadrature; moved 30 mm aside (5.7 degrees), the pupil has only the
+// environment's term.
 TEST(Fundus, CoaxialLedGivesABrightPupilAndAnOffAxisOneADarkPupil) {
   const double rho = 0.12, env = 1e-4, a = 0.5, i0 = 5.0;
   auto leds = [&](double x) {
     return R"([{"position_mm": [)" + std::to_string(x) + R"(, 0, 300], "radius_mm": 0.5, "viewing_angle_deg": 60,
                "radiant_intensity_mw_sr": 5, "aim_target_mm": [0, 0, 12]}])";
   };
-  for (const double x : {3.0, 30.0}) {
+  for (const double x : {3.0, 10.3, 30.0}) {
     const auto s = make_scene(eye_scene(leds(x), rho, env));
     const auto pixels = inner_pupil_pixels(s);
     ASSERT_GT(pixels.size(), 40u);
@@ -223,6 +223,7 @@ TEST(Fundus, CoaxialLedGivesABrightPupilAndAnOffAxisOneADarkPupil) {
     const double m = std::log(0.5) / std::log(std::cos(30.0 * pi / 180.0));
     const double r_ent = magnification_by_rays(s.eye.geometry()) * s.eye.geometry().pupil_radius_mm;
     double worst = 0.0, mean_got = 0.0, mean_want = 0.0;
+    int on_edge = 0;
     for (std::size_t i = 0; i < pixels.size(); ++i) {
       const PupilPixel& p = pixels[i];
       const double n = s.materials.tear_film_index;
@@ -241,8 +242,12 @@ TEST(Fundus, CoaxialLedGivesABrightPupilAndAnOffAxisOneADarkPupil) {
         // The LED covers its share of the cone, and hides the environment there.
         const double share = (1.0 - std::cos(beta)) / (1.0 - std::cos(alpha));
         want += gain(rho, s) * t_out * (t_in_led * l_led - t_out * env) * share;
-      } else {
-        ASSERT_GT(gamma, alpha + beta);  // the test's two cases: inside, or clear of the cone
+      } else if (gamma < alpha + beta) {
+        // On the cone's edge: the share by the quadrature over the LED's cap.
+        const double share = overlap_by_quadrature(alpha, beta, gamma, 20000) / (2.0 * pi * (1.0 - std::cos(alpha)));
+        ASSERT_GT(share, 0.0);
+        want += gain(rho, s) * t_out * (t_in_led * l_led - t_out * env) * share;
+        ++on_edge;
       }
       worst = std::max(worst, std::abs(got[i] / want - 1.0));
       mean_got += got[i];
@@ -253,6 +258,8 @@ TEST(Fundus, CoaxialLedGivesABrightPupilAndAnOffAxisOneADarkPupil) {
     std::cout << "LED " << x << " mm beside the camera: pupil " << mean_got << " vs closed form " << mean_want
               << " (environment's term " << gain(rho, s) * env << "), worst relative error " << worst << "\n";
     EXPECT_LT(worst, 2e-3);
+    // The three cases: inside the cone, on its edge (the LED partly in it), clear of it.
+    EXPECT_EQ(on_edge > 0, x == 10.3) << on_edge;
     if (x == 3.0) {
       // A bright pupil: brighter than an iris of albedo 0.35 facing the same LED, 0.35 I / (pi d^2).
       const double iris = 0.35 * i0 / (pi * 288.0 * 288.0);
