@@ -211,7 +211,9 @@ def test_files_as_the_command_line_reads_them(tmp_path):
     import shutil
     shutil.copy(os.path.join(SOURCE, "examples", "near-eye.json"), project / "scene.json")
     subprocess.run([CLI, "render", str(project / "scene.json"), "-o", str(project / "r"), "--spp", "1",
-                    "--set", "camera.resolution_px=[16,12]"], check=True, capture_output=True)
+                    "--set", "camera.resolution_px=[16,12]", "--set", "camera.look_at_mm=[4,0,10]"],
+                   check=True, capture_output=True)
+    # (aimed 4 mm aside, at the iris: the centre's 0.7 mm crop is all pupil, black under LEDs off the axis)
     shutil.copy(project / "r" / "image.png", project / "iris.png")
     scene = eyeray.Scene.load(project / "scene.json")
     with scene.changes():
