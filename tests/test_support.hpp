@@ -204,7 +204,8 @@ inline int eye_label_mismatches(const model::Camera& camera, const render::RayTr
 inline std::pair<int, int> check_occlusion_against_labels(const truth::Contour& pupil, const render::CoverageImage& cov,
                                                           int width, int height, const std::string& what) {
   std::vector<float> face(cov.coverage[0].size(), 0.0f);
-  for (const auto l : {render::Label::skin, render::Label::eyelid_margin, render::Label::eyelash})
+  for (const auto l : {render::Label::skin, render::Label::eyelid_margin, render::Label::eyelash,
+                       render::Label::tear_meniscus})
     for (std::size_t i = 0; i < face.size(); ++i) face[i] += cov.coverage[static_cast<int>(l)][i];
   int hidden = 0, visible = 0;
   for (const auto& p : pupil.points) {

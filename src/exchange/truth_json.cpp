@@ -219,6 +219,26 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
                                                          : json(nullptr)}});
   }
   j["glints"] = glints;
+  json spurious = json::array();
+  for (const auto& r : t.spurious_reflections)
+    spurious.push_back({{"led", r.led_index},
+                        {"surface", r.surface},
+                        {"p_img_px", opt(r.p_img)},
+                        {"p_world_mm", vec(r.p_world)},
+                        {"normal_world", vec(r.normal_world)},
+                        {"phi_rad", r.phi_rad},
+                        {"arc_v", r.arc_v},
+                        {"visible", r.visible},
+                        {"in_image", r.in_image},
+                        {"path_found", r.path_found},
+                        {"on_surface", r.on_surface},
+                        {"front_facing", r.front_facing},
+                        {"unoccluded", r.unoccluded},
+                        {"unoccluded_by_face", r.unoccluded_by_face},
+                        {"in_front_of_camera", r.in_front_of_camera},
+                        {"relative_intensity", r.relative_intensity},
+                        {"incidence_angle_deg", r.incidence_angle_deg}});
+  j["spurious_reflections"] = spurious;
   j["second_eye"] = nullptr;
   if (second && scene.second_eye) {
     // The same sections, for the second eye.
@@ -228,7 +248,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
     other.first_eye_hairs = scene.face.hairs.size() - scene.first_eye_hairs;
     const json k = truth_to_json(other, eye_preset, *second);
     json part = json::object();
-    for (const char* key : {"eye", "eyelids", "points", "axes", "pupil", "iris", "limbus", "glints"}) part[key] = k[key];
+    for (const char* key : {"eye", "eyelids", "points", "axes", "pupil", "iris", "limbus", "glints", "spurious_reflections"}) part[key] = k[key];
     j["second_eye"] = part;
   }
   return j;

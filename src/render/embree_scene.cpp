@@ -238,6 +238,23 @@ void occluded_callback(const RTCOccludedFunctionNArguments* args) {
     reinterpret_cast<RTCRay*>(args->ray)->tfar = -std::numeric_limits<float>::infinity();
 }
 
+/// The tear meniscus is no shadow: occlusion queries pass through its triangles (a thin
+/// dielectric that transmits all but its Fresnel reflection; docs/rendering.md#tear-meniscus).
+void pass_through_filter(const RTCFilterFunctionNArguments* args) {
+  for (unsigned i = 0; i < args->N; ++i) args->valid[i] = 0;
+}
+
+/// Whether a mesh is a tear meniscus: all of its triangles marked so (a mesh with only some
+/// of them is refused: the tracer treats meshes whole).
+bool is_meniscus_mesh(const model::TriangleMesh& mesh, std::size_t index) {
+  const auto count = static_cast<std::size_t>(
+      std::count(mesh.parts.begin(), mesh.parts.end(), model::MeshPart::tear_meniscus));
+  if (count != 0 && count != mesh.triangles.size())
+    throw std::invalid_argument("RayTracer: mesh " + std::to_string(index) +
+                                " mixes tear-meniscus triangles with others");
+  return count != 0;
+}
+
 bool same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin());
 }
@@ -295,6 +312,8 @@ struct RayTracer::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   RTCScene eye_scene = nullptr;  // the eyes and the LEDs alone
+  RTCScene meniscus_scene = nullptr;  // the face's tear menisci alone (none without)
+  std::vector<int> meniscus_mesh_index;  // per geometry of meniscus_scene: its mesh
   SceneData data;
   unsigned eye_geometry_id = 0;
   std::vector<unsigned> mesh_geometry_ids;  // Embree id of each triangle mesh, in order
@@ -310,6 +329,7 @@ struct RayTracer::Impl {
 
   ~Impl() {
     if (eye_scene) rtcReleaseScene(eye_scene);
+    if (meniscus_scene) rtcReleaseScene(meniscus_scene);
     if (scene) rtcReleaseScene(scene);
     if (device) rtcReleaseDevice(device);
   }
@@ -323,6 +343,8 @@ struct RayTracer::Impl {
                           const std::vector<model::Led>& leds, const std::vector<const model::Face*>& face_at_keys);
   void add_meshes(const std::vector<const model::Face*>& face_at_keys);
   void add_hairs(const std::vector<const model::Face*>& face_at_keys);
+  /// A triangle hit of mesh `mesh_index` completed (point, shading normal at the ray's time).
+  SurfaceHit mesh_hit(int mesh_index, const RTCRayHit& rayhit, const Vec3& origin, const Vec3& dir) const;
 };
 
 EyePose EyePose::of(const model::Eye& eye) {
@@ -497,6 +519,8 @@ void RayTracer::Impl::add_bounding_balls(const std::vector<const model::Eye*>& e
       for (const auto& p : face_at_keys[key]->meshes[i].positions) radius = std::max(radius, (p - centroid).norm());
       return radius;
     }));
+    // A tear meniscus reflects: its ball is a specular one too.
+    if (is_meniscus_mesh(face.meshes[i], i)) specular_balls.push_back(balls.back());
   }
   for (std::size_t h = 0; h < face.hairs.size(); ++h) {
     if (face.hairs[h].points.empty()) continue;
@@ -532,24 +556,44 @@ void RayTracer::Impl::add_meshes(const std::vector<const model::Face*>& face_at_
         mesh_keys[i].normals.push_back(face_at_keys[key]->meshes[i].normals);
       }
     face_moves = face_moves || moves;
-    RTCGeometry tri = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    const std::size_t steps = moves ? key_count : 1;
-    if (moves) rtcSetGeometryTimeStepCount(tri, static_cast<unsigned>(steps));
-    for (std::size_t step = 0; step < steps; ++step) {
-      const auto& positions = face_at_keys[step]->meshes[i].positions;
-      auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(tri, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
-                                                                   RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
-      for (std::size_t v = 0; v < positions.size(); ++v)
-        for (int a = 0; a < 3; ++a) vertices[3 * v + a] = static_cast<float>(positions[v][a]);
-    }
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        tri, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
-      for (int a = 0; a < 3; ++a) indices[3 * t + a] = static_cast<unsigned>(mesh.triangles[t][a]);
-    rtcCommitGeometry(tri);
+    const bool meniscus = is_meniscus_mesh(mesh, i);
+    // The same triangles (the same float vertices) in the scene and, for a meniscus, again
+    // in the menisci's own scene.
+    auto make_geometry = [&](bool pass_shadows) {
+      RTCGeometry tri = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      const std::size_t steps = moves ? key_count : 1;
+      if (moves) rtcSetGeometryTimeStepCount(tri, static_cast<unsigned>(steps));
+      for (std::size_t step = 0; step < steps; ++step) {
+        const auto& positions = face_at_keys[step]->meshes[i].positions;
+        auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(tri, RTC_BUFFER_TYPE_VERTEX, static_cast<unsigned>(step),
+                                                                     RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
+        for (std::size_t v = 0; v < positions.size(); ++v)
+          for (int a = 0; a < 3; ++a) vertices[3 * v + a] = static_cast<float>(positions[v][a]);
+      }
+      auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+          tri, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
+      for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+        for (int a = 0; a < 3; ++a) indices[3 * t + a] = static_cast<unsigned>(mesh.triangles[t][a]);
+      if (pass_shadows) rtcSetGeometryOccludedFilterFunction(tri, pass_through_filter);
+      rtcCommitGeometry(tri);
+      return tri;
+    };
+    RTCGeometry tri = make_geometry(meniscus);
     mesh_geometry_ids.push_back(rtcAttachGeometry(scene, tri));
     rtcReleaseGeometry(tri);
+    if (meniscus) {
+      if (!meniscus_scene) {
+        meniscus_scene = rtcNewScene(device);
+        rtcSetSceneFlags(meniscus_scene, RTC_SCENE_FLAG_ROBUST);
+      }
+      RTCGeometry copy = make_geometry(false);
+      const unsigned id = rtcAttachGeometry(meniscus_scene, copy);
+      rtcReleaseGeometry(copy);
+      if (meniscus_mesh_index.size() <= id) meniscus_mesh_index.resize(id + 1, -1);
+      meniscus_mesh_index[id] = static_cast<int>(i);
+    }
   }
+  if (meniscus_scene) rtcCommitScene(meniscus_scene);
 }
 
 /// The hairs as one geometry of round linear curves: control points (x, y, z, r), one index
@@ -646,6 +690,46 @@ void fill_ray(RTCRay& ray, const Vec3& origin, const Vec3& dir, double t_min, bo
 
 }  // namespace
 
+SurfaceHit RayTracer::Impl::mesh_hit(int mesh_index, const RTCRayHit& rayhit, const Vec3& origin,
+                                     const Vec3& dir) const {
+  const model::TriangleMesh& mesh = meshes[mesh_index];
+  const auto& tri = mesh.triangles[rayhit.hit.primID];
+  const double u = rayhit.hit.u, v = rayhit.hit.v;
+  SurfaceHit h;
+  h.surface = Surface::skin;
+  h.mesh_index = mesh_index;
+  h.mesh_part = mesh.part(rayhit.hit.primID);
+  if (h.mesh_part == model::MeshPart::tear_meniscus) h.surface = Surface::tear_meniscus;
+  h.t = rayhit.ray.tfar;
+  h.point = origin + h.t * dir;
+  // The triangle's vertices and normals at the ray's time: as built, or (in motion)
+  // interpolated linearly between the two keys around it, as Embree interpolates them.
+  Vec3 corner[3], corner_normal[3];
+  const auto& keys = mesh_keys[mesh_index];
+  if (keys.positions.empty()) {
+    for (int a = 0; a < 3; ++a) {
+      corner[a] = mesh.positions[tri[a]];
+      corner_normal[a] = mesh.normals[tri[a]];
+    }
+  } else {
+    const double segments = static_cast<double>(keys.positions.size() - 1);
+    const double time = static_cast<double>(rayhit.ray.time) * segments;
+    const std::size_t k = std::min(static_cast<std::size_t>(time), keys.positions.size() - 2);
+    const double f = time - static_cast<double>(k);
+    for (int a = 0; a < 3; ++a) {
+      corner[a] = (1.0 - f) * keys.positions[k][tri[a]] + f * keys.positions[k + 1][tri[a]];
+      corner_normal[a] = (1.0 - f) * keys.normals[k][tri[a]] + f * keys.normals[k + 1][tri[a]];
+    }
+  }
+  Vec3 n = (1.0 - u - v) * corner_normal[0] + u * corner_normal[1] + v * corner_normal[2];
+  const Vec3 geometric = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
+  // The interpolated normal, on the geometric normal's side (the mesh is outward-oriented).
+  h.geometric_normal = geometric.normalized();
+  if (n.dot(geometric) < 0.0) n = geometric;
+  h.normal = n.normalized();
+  return h;
+}
+
 bool RayTracer::occluded(const Vec3& origin, const Vec3& dir, double t_min, double t_max, const Instant* at) const {
   QueryContext ctx = make_context(origin, dir, t_min, t_max, at);
   RTCRay ray;
@@ -680,48 +764,28 @@ std::optional<SurfaceHit> RayTracer::intersect(const Vec3& origin, const Vec3& d
   }
   if (rayhit.hit.geomID != RTC_INVALID_GEOMETRY_ID && rayhit.hit.geomID != impl_->eye_geometry_id) {
     const auto it = std::find(impl_->mesh_geometry_ids.begin(), impl_->mesh_geometry_ids.end(), rayhit.hit.geomID);
-    const int mesh_index = static_cast<int>(it - impl_->mesh_geometry_ids.begin());
-    const model::TriangleMesh& mesh = impl_->meshes[mesh_index];
-    const auto& tri = mesh.triangles[rayhit.hit.primID];
-    const double u = rayhit.hit.u, v = rayhit.hit.v;
-    SurfaceHit h;
-    h.surface = Surface::skin;
-    h.mesh_index = mesh_index;
-    h.mesh_part = mesh.part(rayhit.hit.primID);
-    h.t = rayhit.ray.tfar;
-    h.point = origin + h.t * dir;
-    // The triangle's vertices and normals at the ray's time: as built, or (in motion)
-    // interpolated linearly between the two keys around it, as Embree interpolates them.
-    Vec3 corner[3], corner_normal[3];
-    const auto& keys = impl_->mesh_keys[mesh_index];
-    if (keys.positions.empty()) {
-      for (int a = 0; a < 3; ++a) {
-        corner[a] = mesh.positions[tri[a]];
-        corner_normal[a] = mesh.normals[tri[a]];
-      }
-    } else {
-      const double segments = static_cast<double>(keys.positions.size() - 1);
-      const double time = static_cast<double>(rayhit.ray.time) * segments;
-      const std::size_t k = std::min(static_cast<std::size_t>(time), keys.positions.size() - 2);
-      const double f = time - static_cast<double>(k);
-      for (int a = 0; a < 3; ++a) {
-        corner[a] = (1.0 - f) * keys.positions[k][tri[a]] + f * keys.positions[k + 1][tri[a]];
-        corner_normal[a] = (1.0 - f) * keys.normals[k][tri[a]] + f * keys.normals[k + 1][tri[a]];
-      }
-    }
-    Vec3 n = (1.0 - u - v) * corner_normal[0] + u * corner_normal[1] + v * corner_normal[2];
-    const Vec3 geometric = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
-    // The interpolated normal, on the geometric normal's side (the mesh is outward-oriented).
-    h.geometric_normal = geometric.normalized();
-    if (n.dot(geometric) < 0.0) n = geometric;
-    h.normal = n.normalized();
-    return h;
+    return impl_->mesh_hit(static_cast<int>(it - impl_->mesh_geometry_ids.begin()), rayhit, origin, dir);
   }
   if (ctx.best_primitive < 0) return std::nullopt;
   return complete_hit(impl_->data, ctx);
 }
 
 bool RayTracer::has_face() const { return impl_->data.has_meshes; }
+bool RayTracer::has_specular_face() const { return impl_->meniscus_scene != nullptr; }
+
+std::optional<SurfaceHit> RayTracer::intersect_specular_face(const Vec3& origin, const Vec3& dir, double t_min,
+                                                             double t_max, const Instant* at) const {
+  if (!impl_->meniscus_scene) return std::nullopt;
+  QueryContext ctx = make_context(origin, dir, t_min, t_max, at);
+  RTCRayHit rayhit;
+  fill_ray(rayhit.ray, origin, dir, t_min, true, at);
+  rayhit.ray.tfar = static_cast<float>(std::min(t_max, 3.0e38));
+  rayhit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rayhit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->meniscus_scene, &ctx.base, &rayhit);
+  if (rayhit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  return impl_->mesh_hit(impl_->meniscus_mesh_index[rayhit.hit.geomID], rayhit, origin, dir);
+}
 
 std::optional<SurfaceHit> RayTracer::intersect_eyes_and_leds(const Vec3& origin, const Vec3& dir, double t_min,
                                                              double t_max, const Instant* at) const {

@@ -21,6 +21,10 @@
 //   caustics, each a few per cent of the direct light at most and far less on average,
 //   are found by unidirectional path tracing only by chance (fireflies); see
 //   docs/rendering.md.
+// - the tear meniscus (a thin dielectric of the face): an LED seen in its mirror along the
+//   camera's chain, like a corneal glint; LED light reflected by it onto a diffuse surface is
+//   not counted (a caustic as above). Shadow rays pass through it, so the light it transmits
+//   to what lies beneath is NEE's (without its ~2 % Fresnel loss).
 #include "eyeray/render/integrator.hpp"
 
 #include <tbb/blocked_range2d.h>
@@ -168,7 +172,12 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
       // LEDs alone are searched first (a few primitives), and the face only for whether it
       // lies before their hit (an any-hit query): exactly the outcome of the full search.
       // (With a face only, and a black background; part of skip_empty_pixels.)
+      // A tear meniscus is the face's one specular surface: its own scene is searched too,
+      // up to the eyes' hit, and the occlusion query (which passes through it) only up to
+      // the nearer of the two.
       hit = tracer_.intersect_eyes_and_leds(origin, d, 1e-7, 1e30, st.instant);
+      if (tracer_.has_specular_face())
+        if (auto m = tracer_.intersect_specular_face(origin, d, 1e-7, hit ? hit->t : 1e30, st.instant)) hit = m;
       if (!hit || tracer_.occluded(origin, d, 1e-7, hit->t, st.instant)) return radiance;
     } else {
       hit = tracer_.intersect(origin, d, 1e-7, 1e30, st.instant);
@@ -202,6 +211,44 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
         return radiance + shade_coated_diffuse(*hit, row, d, beta, st, rng);
       case Shading::through_cornea:
         return radiance + shade_through_cornea(*hit, row, d, beta, st, rng);
+      case Shading::thin_dielectric: {
+        // The tear meniscus (docs/rendering.md#tear-meniscus). Leaving it (its contact
+        // surfaces on the eye and the lid, or the free surface from inside): passed through.
+        const Vec3& ng = hit->geometric_normal;  // out of the fluid
+        const double offset = mesh_spawn_offset_mm(*hit);
+        if (d.dot(ng) >= 0.0) {
+          origin = hit->point + offset * d;
+          continue;
+        }
+        // From the air: a smooth dielectric at the tear film's index, about the interpolated
+        // (parametric) normal; the transmitted part goes straight on (a thin layer).
+        Vec3 n = hit->normal;
+        if (d.dot(n) >= 0.0) n = ng;
+        Vec3 reflected = reflect(d, n);
+        if (reflected.dot(ng) <= 0.0) reflected = reflect(d, ng);  // not into the strip
+        const double f = fresnel_dielectric(-d.dot(n), 1.0, materials_.tear_film_index);
+        const Vec3 above = hit->point + offset * ng;
+        const Vec3 below = hit->point + offset * d;
+        if (st.camera_chain && st.splits < max_splits) {
+          PathState both = st;
+          both.led_not_sampled = false;
+          ++both.splits;
+          ++both.events;
+          radiance += trace(above, reflected, beta * f, both, rng);
+          return radiance + trace(below, d, beta * (1.0 - f), both, rng);
+        }
+        if (rng.next_double() < f) {
+          // Reflected (an LED met next is not counted after a diffuse vertex: NEE does not
+          // sample the meniscus's mirror, see the header).
+          if (!st.camera_chain) st.specular_since_diffuse = true;
+          st.led_not_sampled = false;
+          d = reflected;
+          origin = above;
+        } else {
+          origin = below;  // transmitted: the path's state unchanged, as the shadow rays see it
+        }
+        continue;
+      }
       case Shading::dielectric: {
         const Vec3& n = hit->normal;  // outward
         const Vec3 reflected = reflect(d, n);

@@ -41,6 +41,16 @@ model::Face build_face_of(const SceneDescription& d, const model::Eye& eye, cons
     const model::PeriocularSkin skin(*face_params, lids, eye, head, eye_in_head);
     face.meshes.push_back(skin.mesh());
     if (face_params->caruncle) face.meshes.push_back(skin.caruncle_mesh());
+  }
+  // The tear menisci after the lids and the skin (the lids stay the first two meshes): one
+  // mesh per lid that carries one.
+  for (const model::Lid lid : {model::Lid::upper, model::Lid::lower})
+    if (lids.has_meniscus(lid)) face.meshes.push_back(lids.meniscus_mesh(lid));
+  if (face_params) {
+    const core::Vec3 eye_in_head =
+        d.head ? core::Vec3(d.head->rotation_world_from_head.transpose() * (eye.eyeball_centre_world() - d.head->position_mm))
+               : core::Vec3::Zero();
+    const model::PeriocularSkin skin(*face_params, lids, eye, head, eye_in_head);
     // The camera and the LEDs in front of the skin; the skin behind the open fissure (the
     // margins' inner points, where the eye shows, lie inside the socket).
     auto behind_skin = [&](const core::Vec3& p) { return skin.behind(p); };

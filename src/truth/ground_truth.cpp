@@ -3,6 +3,7 @@
 // ray-sphere tests against the eye's own two spheres, pixels from the camera model.
 #include "eyeray/truth/ground_truth.hpp"
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -208,6 +209,143 @@ Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const mo
   return gl;
 }
 
+namespace {
+
+void finish_reflection(const model::Camera& camera, const model::Led& led, SpuriousReflection& r) {
+  const Vec3 c = camera.position_world();
+  const Vec3 l = led.position_world();
+  r.relative_intensity = led.relative_intensity(r.p_world - l);
+  r.incidence_angle_deg =
+      core::rad_to_deg(std::acos(std::clamp(r.normal_world.dot((c - r.p_world).normalized()), -1.0, 1.0)));
+  const Vec3 p_cam = camera.to_camera(r.p_world);
+  r.in_front_of_camera = p_cam.z() > 0.0;
+  r.p_img = camera.project_camera_point(p_cam);
+  r.in_image = r.p_img && camera.in_image(*r.p_img);
+}
+
+void decide_visible(SpuriousReflection& r) {
+  r.visible = r.path_found && r.on_surface && r.front_facing && r.unoccluded && r.unoccluded_by_face &&
+              r.in_front_of_camera && r.p_img.has_value() && r.relative_intensity > 0.0;
+}
+
+/// Whether the open segment from a surface point p (nudged 1e-9 mm along its normal) to q
+/// passes through the eyeball's or the cornea's ball.
+bool through_eye(const model::Eye& eye, const Vec3& p, const Vec3& normal, const Vec3& q) {
+  const auto& g = eye.geometry();
+  const Vec3 a = p + 1e-9 * normal;
+  return core::segment_enters_sphere(a, q, eye.eyeball_centre_world(), g.eyeball_radius_mm) ||
+         core::segment_enters_sphere(a, q, eye.cornea_centre_world(), g.cornea_radius_mm);
+}
+
+}  // namespace
+
+SpuriousReflection compute_scleral_reflection(const model::Camera& camera, const model::Eye& eye,
+                                              const model::Led& led, int led_index) {
+  const auto& g = eye.geometry();
+  const Vec3 c = camera.position_world();
+  const Vec3 l = led.position_world();
+  SpuriousReflection r;
+  r.led_index = led_index;
+  r.surface = "sclera";
+  const model::SpherePath path = model::solve_reflection(c, l, eye.eyeball_centre_world(), g.eyeball_radius_mm);
+  r.path_found = path.found;
+  r.front_facing = path.front_facing;
+  r.p_world = path.point;
+  r.normal_world = path.normal;
+  // The sclera is the eyeball sphere outside the corneal sphere (under it lies the cornea).
+  r.on_surface = (path.point - eye.cornea_centre_world()).norm() > g.cornea_radius_mm;
+  r.unoccluded = !through_eye(eye, path.point, path.normal, c) && !through_eye(eye, path.point, path.normal, l);
+  finish_reflection(camera, led, r);
+  decide_visible(r);
+  return r;
+}
+
+std::vector<SpuriousReflection> compute_meniscus_reflections(const model::Camera& camera, const model::Eye& eye,
+                                                             const model::Eyelids& lids, model::Lid lid,
+                                                             const model::Led& led, int led_index) {
+  std::vector<SpuriousReflection> out;
+  if (!lids.has_meniscus(lid)) return out;
+  const Vec3 c = camera.position_world();
+  const Vec3 l = led.position_world();
+  const auto range = lids.meniscus_phi_range(lid);
+  auto half = [&](const Vec3& p) { return Vec3(((c - p).normalized() + (l - p).normalized()).normalized()); };
+  // The starts: the grid's local maxima of the cosine between the normal and the half vector
+  // (the strip curves both ways, so one LED can have several reflection points on it).
+  constexpr int grid_phi = 96, grid_v = 16;
+  std::vector<double> cosine(static_cast<std::size_t>(grid_phi * grid_v));
+  auto phi_at = [&](int i) { return range[0] + (range[1] - range[0]) * (i + 0.5) / grid_phi; };
+  auto v_at = [&](int j) { return (j + 0.5) / grid_v; };
+  for (int i = 0; i < grid_phi; ++i)
+    for (int j = 0; j < grid_v; ++j) {
+      const auto m = lids.meniscus_surface(lid, phi_at(i), v_at(j));
+      cosine[static_cast<std::size_t>(i * grid_v + j)] = m.normal.dot(half(m.point));
+    }
+  // Newton on F(phi, v) = (H . S_phi / |S_phi|, H . S_v / |S_v|), H the unit half vector:
+  // zero exactly where the normal bisects the directions to camera and LED. Jacobian by
+  // central differences of F.
+  auto residual = [&](double ph, double vv) {
+    const auto m = lids.meniscus_surface(lid, ph, vv);
+    const Vec3 h = half(m.point);
+    return Eigen::Vector2d(h.dot(m.d_phi.normalized()), h.dot(m.d_v.normalized()));
+  };
+  for (int i = 0; i < grid_phi; ++i)
+    for (int j = 0; j < grid_v; ++j) {
+      const double here = cosine[static_cast<std::size_t>(i * grid_v + j)];
+      bool peak = here > 0.9;
+      for (int di = -1; di <= 1 && peak; ++di)
+        for (int dj = -1; dj <= 1 && peak; ++dj) {
+          const int ii = i + di, jj = j + dj;
+          if ((di == 0 && dj == 0) || ii < 0 || jj < 0 || ii >= grid_phi || jj >= grid_v) continue;
+          peak = here >= cosine[static_cast<std::size_t>(ii * grid_v + jj)];
+        }
+      if (!peak) continue;
+      double phi = phi_at(i), v = v_at(j);
+      bool converged = false;
+      for (int it = 0; it < 40; ++it) {
+        const Eigen::Vector2d f = residual(phi, v);
+        if (f.norm() < 1e-12) {
+          converged = true;
+          break;
+        }
+        constexpr double dp = 1e-6, dv = 1e-5;
+        Eigen::Matrix2d jac;
+        jac.col(0) = (residual(phi + dp, v) - residual(phi - dp, v)) / (2.0 * dp);
+        jac.col(1) = (residual(phi, v + dv) - residual(phi, v - dv)) / (2.0 * dv);
+        if (!(std::abs(jac.determinant()) > 0.0)) break;
+        const Eigen::Vector2d step = jac.fullPivLu().solve(-f);
+        // Damped: at most 0.05 rad of azimuth and 0.25 of the arc per step.
+        const double scale = std::min({1.0, 0.05 / std::max(1e-300, std::abs(step(0))),
+                                       0.25 / std::max(1e-300, std::abs(step(1)))});
+        phi += scale * step(0);
+        v += scale * step(1);
+      }
+      if (!converged && residual(phi, v).norm() < 1e-10) converged = true;  // stalled at rounding (~1e-11 rad)
+      if (!converged) continue;
+      const auto m = lids.meniscus_surface(lid, phi, v);
+      bool known = false;
+      for (const auto& r : out) known = known || (r.p_world - m.point).norm() < 1e-6;
+      if (known) continue;
+      SpuriousReflection r;
+      r.led_index = led_index;
+      r.surface = lid == model::Lid::upper ? "tear_meniscus_upper" : "tear_meniscus_lower";
+      r.path_found = true;
+      r.p_world = m.point;
+      r.normal_world = m.normal;
+      r.phi_rad = phi;
+      r.arc_v = v;
+      r.on_surface = phi >= std::min(range[0], range[1]) && phi <= std::max(range[0], range[1]) && v >= 0.0 && v <= 1.0;
+      if (!r.on_surface) continue;  // beyond the strip: the circle's or the azimuths' continuation
+      r.front_facing = m.normal.dot(c - m.point) > 0.0 && m.normal.dot(l - m.point) > 0.0;
+      r.unoccluded = !through_eye(eye, m.point, m.normal, c) && !through_eye(eye, m.point, m.normal, l);
+      finish_reflection(camera, led, r);
+      decide_visible(r);
+      out.push_back(r);
+    }
+  // In a fixed order: by azimuth.
+  std::sort(out.begin(), out.end(), [](const SpuriousReflection& a, const SpuriousReflection& b) { return a.phi_rad < b.phi_rad; });
+  return out;
+}
+
 bool segment_hits_meshes(const Vec3& a, const Vec3& b, const std::vector<model::TriangleMesh>& meshes) {
   const Vec3 d = b - a;
   const double len = d.norm();
@@ -349,6 +487,14 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
   for (std::size_t i = 0; i < leds.size(); ++i)
     t.glints.push_back(compute_glint(camera, eye, leds[i], static_cast<int>(i)));
 
+  for (std::size_t i = 0; i < leds.size(); ++i) {
+    t.spurious_reflections.push_back(compute_scleral_reflection(camera, eye, leds[i], static_cast<int>(i)));
+    if (eyelids)
+      for (const model::Lid lid : {model::Lid::upper, model::Lid::lower})
+        for (auto& r : compute_meniscus_reflections(camera, eye, *eyelids, lid, leds[i], static_cast<int>(i)))
+          t.spurious_reflections.push_back(std::move(r));
+  }
+
   // The occluders (the face and any other eye), indexed once for the points, the glints and
   // the visible pupil area.
   const IndexedFace indexed(face, other_eyes);
@@ -377,6 +523,35 @@ GroundTruth compute_ground_truth(const model::Camera& camera, const model::Eye& 
       gl.unoccluded_by_face = !indexed.segment_hits(gl.surface_world, camera_position) &&
                               !indexed.segment_hits(gl.surface_world, leds[i].position_world());
       gl.visible = gl.visible && gl.unoccluded_by_face;
+    }
+    // A meniscus's reflection is tested against the face but its own strip, whose mesh's
+    // chords lie up to ~2 um on the air side of the exact concave surface (the strip's
+    // self-occlusion, rays grazing its own concave surface, is not decided).
+    std::vector<std::optional<IndexedFace>> without_strip(2);
+    std::vector<model::Face> faces_without(2);
+    for (auto& r : t.spurious_reflections) {
+      if (!r.path_found) continue;
+      const IndexedFace* occluders = &indexed;
+      if (r.surface != "sclera" && eyelids) {
+        const int k = r.surface == "tear_meniscus_upper" ? 0 : 1;
+        const model::Lid lid = k == 0 ? model::Lid::upper : model::Lid::lower;
+        if (!without_strip[k]) {
+          // The strip's mesh: all of its triangles tear_meniscus, starting at the strip's
+          // first free-surface point.
+          const Vec3 first = eyelids->meniscus_surface(lid, eyelids->meniscus_phi_range(lid)[0], 0.0).point;
+          for (const auto& mesh : face.meshes) {
+            const bool own = !mesh.parts.empty() && mesh.parts.front() == model::MeshPart::tear_meniscus &&
+                             !mesh.positions.empty() && (mesh.positions.front() - first).norm() < 1e-9;
+            if (!own) faces_without[k].meshes.push_back(mesh);
+          }
+          faces_without[k].hairs = face.hairs;
+          without_strip[k].emplace(faces_without[k], other_eyes);
+        }
+        occluders = &*without_strip[k];
+      }
+      r.unoccluded_by_face = !occluders->segment_hits(r.p_world, camera_position) &&
+                             !occluders->segment_hits(r.p_world, leds[r.led_index].position_world());
+      decide_visible(r);
     }
   }
   if (options.pupil_area_rings > 0) t.pupil_area = detail::pupil_area_with(camera, eye, indexed, options, &t.pupil);

@@ -40,6 +40,12 @@ struct EyelidParameters {
   double gap_mm = 0.3;               ///< between the eye's surface and the lid's inner surface
   double thickness_mm = 1.8;         ///< lid thickness at the margin (rounded edge)
   double extent_deg = 75.0;          ///< lids reach this far from the forward direction
+  /// The tear meniscus along each margin (see Eyelids::meniscus_profile): its height on the
+  /// eye beyond the margin's edge at the fissure's middle; mean of the literature's
+  /// perpendicular-view values, 0.215 mm (range 0.163-0.350; Cont Lens Anterior Eye 25:57,
+  /// 2002, doi:10.1016/s1367-0484(01)00005-4, nir-optics.md [54]).
+  bool tear_meniscus = true;
+  double tear_meniscus_height_mm = 0.215;
 };
 
 enum class Lid { upper, lower };
@@ -76,7 +82,51 @@ class Eyelids {
   /// marked MeshPart::lid_margin) and the far rim.
   TriangleMesh mesh(Lid lid, int columns = 96, int rows = 32) const;
 
+  // ---- The tear meniscus (docs/eyelids.md#tear-meniscus) ----
+  // In each column plane (azimuth phi; the plane through the eyeball centre that holds the
+  // margin's radial direction and its direction of rising elevation) the meniscus's free
+  // surface is a circular arc:
+  // - it meets the eye at E, on the eye's surface (eyeball or cornea) at elevation
+  //   theta_E = theta_m + bulge (t/2 + h) / rho_m, i.e. h beyond the margin's edge (the tube's
+  //   point furthest into the fissure, psi = pi/2) as the perpendicular view measures the
+  //   meniscus height, h = height x (1 - s^2) tapering towards the canthi;
+  // - it is tangent to the eye there (contact angle 0: tears wet the eye), its centre C on
+  //   the eye's in-plane normal at E, on the air side (a concave surface);
+  // - it meets the margin tube at M = margin_tube(lid, phi, psi_M), where psi_M is where a
+  //   fillet tangent to both would touch the tube in the flat limit (a circle tangent to the
+  //   eye's line at E and to the tube's circle), so that it meets the lid nearly tangentially.
+  // v in [0, 1] runs along the arc from E (0) to M (1). The fluid body is closed by its
+  // contact surfaces: on the tube (M to the tube's inner point) 30 um inside the lid, beyond
+  // its mesh's chords, so that rays meet the lid there; on the eye (from under the lid's inner
+  // point back to E) 5 um off it; and a short radial wall under the lid between them.
+  struct MeniscusProfile {
+    double height_mm = 0.0;         ///< h at this column
+    double psi_lid = 0.0;           ///< psi_M on the margin tube
+    core::Vec3 eye_contact, lid_contact, centre;  ///< E, M, C (world)
+    double radius_mm = 0.0;         ///< |C - E|
+    core::Vec3 a1, a2;              ///< in-plane unit vectors: E = C + r a1, arc towards a2
+    double sweep_rad = 0.0;         ///< angle of M from a1 towards a2, in (0, pi)
+  };
+  struct MeniscusPoint {
+    core::Vec3 point;   ///< on the free surface (world)
+    core::Vec3 normal;  ///< unit, out of the fluid (towards the arc's centre), of the surface S(phi, v)
+    core::Vec3 d_phi, d_v;  ///< partial derivatives of S
+  };
+  /// Whether the lid carries a meniscus (enabled, with a height).
+  bool has_meniscus(Lid lid) const;
+  /// The strip's azimuth range [nasal end, temporal end] (both ordered as s rises): where the
+  /// clear aperture between the two margin tubes exceeds both menisci's reach by 0.1 mm
+  /// (|s| from 0.02, closed lids, to 0.95).
+  std::array<double, 2> meniscus_phi_range(Lid lid) const;
+  MeniscusProfile meniscus_profile(Lid lid, double phi) const;
+  MeniscusPoint meniscus_surface(Lid lid, double phi, double v) const;
+  /// A closed, outward-oriented mesh of the fluid body (every triangle MeshPart::tear_meniscus);
+  /// the free surface's vertices carry the parametric normals. Empty without a meniscus.
+  TriangleMesh meniscus_mesh(Lid lid, int columns = 160, int arc_segments = 12) const;
+
  private:
+  double meniscus_s_end(Lid lid, double sign) const;  // the strip's end towards s = sign
+  double clear_aperture_mm(double phi) const;
   double baseline(double s) const;  // canthal line's elevation at s in [-1, 1]
   double s_of(double phi) const;    // -1 at the nasal canthus, +1 at the temporal one
   EyelidParameters params_;

@@ -19,6 +19,9 @@ namespace eyeray::model {
 enum class MeshPart : std::uint8_t {
   skin = 0,        ///< skin (the lids' outer and inner surfaces, the periocular skin)
   lid_margin = 1,  ///< the rounded margin of an eyelid
+  /// The tear meniscus along a lid margin (a fluid strip, model/eyelids.hpp): a smooth
+  /// dielectric for the renderer, an occluder like the rest of the face for the truth.
+  tear_meniscus = 2,
 };
 
 struct TriangleMesh {

@@ -83,13 +83,20 @@ class RayTracer {
                                                     double t_max = 1e30, const Instant* at = nullptr) const;
   /// Whether the scene holds any of the face (meshes or hairs).
   bool has_face() const;
+  /// Whether the face holds a specular surface (a tear meniscus: a mesh whose triangles are
+  /// all MeshPart::tear_meniscus), and its nearest hit alone (the same triangles as in the
+  /// full scene, searched in a scene of their own; nullopt when none lies in (t_min, t_max)).
+  bool has_specular_face() const;
+  std::optional<SurfaceHit> intersect_specular_face(const Vec3& origin, const Vec3& dir, double t_min = 1e-7,
+                                                    double t_max = 1e30, const Instant* at = nullptr) const;
   /// Balls that together contain every surface of the scene (at every moment, in motion).
   const std::vector<BoundingBall>& bounding_balls() const;
-  /// The balls of the surfaces with a specular part or emission (the eye and the LEDs),
-  /// the first of bounding_balls(); the face (skin, hair) is purely diffuse.
+  /// The balls of the surfaces with a specular part or emission (the eye and the LEDs, then
+  /// any tear meniscus's mesh); the rest of the face (skin, hair) is purely diffuse.
   const std::vector<BoundingBall>& specular_bounding_balls() const;
 
-  /// Whether any surface lies along origin + t dir with t in (t_min, t_max).
+  /// Whether any surface lies along origin + t dir with t in (t_min, t_max); a tear
+  /// meniscus is no shadow (passed through).
   bool occluded(const Vec3& origin, const Vec3& dir, double t_min = 1e-7, double t_max = 1e30,
                 const Instant* at = nullptr) const;
   /// Whether any of the face moves between its key poses.

@@ -22,8 +22,9 @@ enum class Surface : std::uint8_t {
   led,     ///< an LED's emitting sphere
   skin,    ///< a triangle mesh of the face (eyelids), with interpolated smooth normals
   hair,    ///< a hair of the face (an eyelash)
+  tear_meniscus,  ///< a triangle of a face mesh marked MeshPart::tear_meniscus (a lid's tear strip)
 };
-inline constexpr int surface_count = 7;
+inline constexpr int surface_count = 8;
 
 enum class Label : std::uint8_t {
   background = 0,
@@ -35,12 +36,13 @@ enum class Label : std::uint8_t {
   skin = 6,          ///< the face's skin (eyelids)
   eyelid_margin = 7, ///< the rounded margin of an eyelid
   eyelash = 8,       ///< a hair of the face (eyelash)
+  tear_meniscus = 9, ///< the free surface of a lid's tear meniscus (model/eyelids.hpp)
   /// Only in the label image: the pixel's corneal reflection meets an LED over at least half
   /// of its area (a glint lies on top of what the refraction shows).
-  glint = 9,
+  glint = 10,
 };
-/// The labels with a coverage plane (background .. eyelash); glint coverage is separate.
-inline constexpr int label_count = 9;
+/// The labels with a coverage plane (background .. tear_meniscus); glint coverage is separate.
+inline constexpr int label_count = 10;
 
 /// Where an eye's surfaces are at one moment (world, mm): what the ray queries need of it.
 struct EyePose {
@@ -72,6 +74,11 @@ enum class Shading : std::uint8_t {
   dielectric,      ///< the cornea: Fresnel reflection and refraction into the eye
   coated_diffuse,  ///< Lambertian under a smooth coat or none, lit by next-event estimation
   through_cornea,  ///< Lambertian inside the cornea, lit through it (manifold NEE)
+  /// A thin smooth dielectric of the face (the tear meniscus): met from outside, Fresnel
+  /// reflection at the tear film's index and transmission of the rest straight on to what
+  /// lies beneath; met from inside (its contact surfaces), passed through. Not a shadow: the
+  /// tracer's occlusion queries pass through it (docs/rendering.md#tear-meniscus).
+  thin_dielectric,
 };
 /// The smooth coat over a coated_diffuse surface.
 enum class Coat : std::uint8_t { none, tear_film };
@@ -138,6 +145,8 @@ inline constexpr std::array<SurfaceRow, surface_count> surface_rows{{
     {.surface = Surface::hair, .name = "hair", .shape = Shape::curves, .shading = Shading::coated_diffuse,
      .albedo = &MaterialParameters::eyelash_albedo,
      .label = Label::eyelash, .margin_label = Label::eyelash},
+    {.surface = Surface::tear_meniscus, .name = "tear_meniscus", .shape = Shape::triangles,
+     .shading = Shading::thin_dielectric, .label = Label::tear_meniscus, .margin_label = Label::tear_meniscus},
 }};
 
 constexpr const SurfaceRow& surface_row(Surface s) { return surface_rows[static_cast<std::size_t>(s)]; }
@@ -157,6 +166,7 @@ inline constexpr std::array<LabelRow, label_count + 1> label_rows{{
     {Label::skin, "skin", false},
     {Label::eyelid_margin, "eyelid_margin", false},
     {Label::eyelash, "eyelash", false},
+    {Label::tear_meniscus, "tear_meniscus", false},
     {Label::glint, "glint", true},
 }};
 
@@ -170,10 +180,15 @@ constexpr bool rows_in_order() {
 }
 /// The integrator's shortcuts rest on these: the face (everything outside the eyes' and LEDs'
 /// own scene) is diffuse without a coat, so a sample that shades nothing diffuse gets exactly
-/// 0 from it; an eye's analytic surfaces have a radius and a centre in its pose.
+/// 0 from it, except the tear meniscus (thin_dielectric), which the tracer searches apart
+/// (intersect_specular_face) and counts among the specular bounding balls; an eye's analytic
+/// surfaces have a radius and a centre in its pose.
 constexpr bool rows_consistent() {
   for (const SurfaceRow& r : surface_rows) {
-    if (!analytic(r.shape) && (r.shading != Shading::coated_diffuse || r.coat != Coat::none)) return false;
+    const bool diffuse_face = r.shading == Shading::coated_diffuse && r.coat == Coat::none;
+    if (!analytic(r.shape) && !diffuse_face && !(r.shading == Shading::thin_dielectric && r.shape == Shape::triangles))
+      return false;
+    if (r.shading == Shading::thin_dielectric && analytic(r.shape)) return false;
     if (r.of_eye != (r.anchor != nullptr) || (r.of_eye && (r.radius == nullptr || !analytic(r.shape)))) return false;
     if (r.eye_primitive && !r.of_eye) return false;
     const bool diffuse = r.shading == Shading::coated_diffuse || r.shading == Shading::through_cornea;

@@ -100,6 +100,34 @@ struct Glint {
   std::optional<Ellipse> image_ellipse;
 };
 
+/// An LED's reflection that is not a corneal glint (docs/ground-truth.md#spurious-reflections):
+/// off the tear film on the sclera (the eyeball sphere outside the corneal sphere) or off a
+/// tear meniscus's free surface (model::Eyelids::meniscus_surface). The reflection point of
+/// the LED's centre, solved exactly (the sclera by the corneal glint's own sphere solver; a
+/// meniscus by Newton on its two parameters).
+struct SpuriousReflection {
+  int led_index = 0;
+  std::string surface;                   ///< "sclera", "tear_meniscus_upper" or "tear_meniscus_lower"
+  bool path_found = false;               ///< the law of reflection holds at p_world (a stationary point)
+  /// It lies on the surface proper: the sclera outside the corneal sphere; a meniscus's
+  /// strip (its azimuth range and 0 <= v <= 1).
+  bool on_surface = false;
+  Vec3 p_world = Vec3::Zero();
+  Vec3 normal_world = Vec3::Zero();      ///< unit, out of the surface (into the air)
+  double phi_rad = 0.0, arc_v = 0.0;     ///< a meniscus's parameters at p_world (0 for the sclera)
+  std::optional<Vec2> p_img;             ///< pixel (distorted) of p_world
+  bool front_facing = false;             ///< the surface faces both camera and LED there
+  bool unoccluded = false;               ///< neither ray passes through the eye (eyeball or corneal ball)
+  bool unoccluded_by_face = true;        ///< nor through the face (a meniscus: but its own strip)
+  bool in_front_of_camera = false;
+  bool in_image = false;
+  double relative_intensity = 0.0;       ///< LED profile towards the point, I/I0
+  double incidence_angle_deg = 0.0;
+  /// path_found, on_surface, front_facing, unoccluded, unoccluded_by_face,
+  /// in_front_of_camera, p_img and relative_intensity > 0.
+  bool visible = false;
+};
+
 /// How a PupilArea was computed.
 enum class PupilAreaMethod {
   none,      ///< switched off (truth.pupil_area_rings = 0)
@@ -170,6 +198,9 @@ struct GroundTruth {
   ProjectedPoint eyeball_centre, cornea_centre, corneal_apex, pupil_centre, limbus_centre;
   Axis optical_axis, visual_axis;
   std::vector<Glint> glints;
+  /// Per LED: its scleral reflection, then (with eyelids) those on the upper meniscus, then
+  /// the lower's.
+  std::vector<SpuriousReflection> spurious_reflections;
   PupilArea pupil_area;
   std::optional<EyelidTruth> eyelids;  ///< with eyelids
 };
@@ -190,6 +221,21 @@ Contour refracted_pupil_contour(const model::Camera& camera, const model::Eye& e
 
 Glint compute_glint(const model::Camera& camera, const model::Eye& eye, const model::Led& led,
                     int led_index);
+
+/// The LED's reflection off the tear film on the eyeball sphere (the occlusion by the face
+/// not yet applied): model::solve_reflection on the eyeball sphere, as compute_glint on the
+/// corneal one.
+SpuriousReflection compute_scleral_reflection(const model::Camera& camera, const model::Eye& eye,
+                                              const model::Led& led, int led_index);
+/// The LED's reflections off a lid's tear meniscus (face occlusion not applied), each on the
+/// strip (0 <= v <= 1, within its azimuth range), ordered by azimuth: from each local
+/// maximum of a 96 x 16 grid over (phi, v) of the cosine between the normal and the half
+/// vector (above 0.9), Newton on (phi, v) drives the half vector's components along S_phi
+/// and S_v to 0 (|F| < 1e-12); coincident solutions (1e-6 mm) are kept once. The strip curves
+/// both ways, so one LED can have several. None without a meniscus.
+std::vector<SpuriousReflection> compute_meniscus_reflections(const model::Camera& camera, const model::Eye& eye,
+                                                             const model::Eyelids& eyelids, model::Lid lid,
+                                                             const model::Led& led, int led_index);
 
 /// `face`: the face's triangle meshes (eyelids) and hairs (eyelashes). A contour point whose
 /// ray from the cornea (or the eye's surface) to the camera meets the face is not valid, and

@@ -30,6 +30,14 @@ model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters
   p.lower_gaze_gain = r.number("lower_gaze_gain", p.lower_gaze_gain, {0.0, 1.5});
   p.thickness_mm = r.number("thickness_mm", p.thickness_mm, {0.2, 5.0});
   p.extent_deg = r.number("extent_deg", p.extent_deg, {30.0, 89.0});
+  {
+    // The tear meniscus (docs/eyelids.md#tear-meniscus): its height from 0.05 mm (below the
+    // literature's least, 0.163 mm, for a thin film) to 0.6 mm (above its greatest, 0.350 mm).
+    ObjectReader m = r.object("tear_meniscus");
+    p.tear_meniscus = m.boolean("enabled", p.tear_meniscus);
+    p.tear_meniscus_height_mm = m.number("height_mm", p.tear_meniscus_height_mm, {0.05, 0.6});
+    m.finish();
+  }
   r.finish();
   return p;
 }
