@@ -456,6 +456,7 @@ TEST(Docs, TheTruthSchemaDocumentsEveryKeyWritten) {
   check("### Ellipse object", ellipses);
   check("## `eyelids`", {&t["eyelids"], &second["eyelids"]});
   check("## `glints[i]`", {&t["glints"][0], &t["glints"][1], &second["glints"][0]});
+  check("## `spurious_reflections[i]`", {&t["spurious_reflections"][0]});
 
   // The values the top-level table gives: `units` as written, `generator`'s keys.
   int values = 0;
