@@ -38,7 +38,7 @@ scene::Scene make(const std::string& json) { return eyeray::test_support::make_s
 
 TEST(Face, ClosedEyeShowsNoPupilAndNoGlint) {
   const auto s = make(near_eye(R"({"closedness": 1})"));
-  ASSERT_EQ(s.face.meshes.size(), 2u);
+  ASSERT_EQ(s.face.meshes.size(), 4u);  // lids, tear menisci
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, s.truth, s.face);
   EXPECT_EQ(t.pupil.valid_count, 0);
   EXPECT_FALSE(t.pupil.ellipse.has_value());
@@ -349,7 +349,7 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
     "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [80, 40, 1000]}},
     "leds": [{"position_mm": [-14, -2, 38], "radius_mm": 1.0}, {"position_mm": [16, 4, 38], "radius_mm": 1.0}],
     "eyelids": {"closedness": 0.35}, "face": {}})");
-  ASSERT_EQ(s.face.meshes.size(), 4u);  // lids, skin, caruncle
+  ASSERT_EQ(s.face.meshes.size(), 6u);  // lids, skin, caruncle, tear menisci
   ASSERT_FALSE(s.face.hairs.empty());
   auto options = s.truth;
   options.pupil_contour_points = 1024;

@@ -137,10 +137,10 @@ TEST(Head, BodyMeshAgreesWithItsSignedDistance) {
 
 TEST(Head, FaceEdgesLieInsideTheBody) {
   const auto s = make_scene(head_scene(camera_at("[0, -20, 600]")));
-  ASSERT_EQ(s.face.meshes.size(), 9u);  // 2 x (2 lids), 2 x (skin, caruncle), the body
-  const model::MeshIndex body({s.face.meshes[8]});
+  ASSERT_EQ(s.face.meshes.size(), 13u);  // 2 x (2 lids), 2 x (skin, caruncle, 2 tear menisci), the body
+  const model::MeshIndex body({s.face.meshes[12]});
   int edges = 0, outside = 0;
-  for (const std::size_t k : {std::size_t{4}, std::size_t{6}}) {
+  for (const std::size_t k : {std::size_t{4}, std::size_t{8}}) {
     const auto& sheet = s.face.meshes[k];
     std::map<std::pair<int, int>, int> uses;
     for (const auto& t : sheet.triangles)
@@ -162,7 +162,7 @@ TEST(Head, FaceEdgesLieInsideTheBody) {
   std::vector<Vec3> mid_a, mid_b;
   for (const auto& p : s.face.meshes[4].positions)
     if (std::abs(p.x()) < 1e-9) mid_a.push_back(p);
-  for (const auto& p : s.face.meshes[6].positions)
+  for (const auto& p : s.face.meshes[8].positions)
     if (std::abs(p.x()) < 1e-9) mid_b.push_back(p);
   ASSERT_EQ(mid_a.size(), mid_b.size());
   ASSERT_GT(mid_a.size(), 100u);

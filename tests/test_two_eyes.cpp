@@ -196,7 +196,7 @@ std::string head_with_face(const std::string& camera, const std::string& offset 
 TEST(TwoEyes, SecondEyesMarginsEqualTheEyeAloneWithItsFace) {
   const std::string camera = R"({"position_mm": [40, -30, 400], "look_at_mm": [31, 0, 10], "focal_length_mm": 35, "pixel_pitch_um": 5})";
   const auto both = make(head_with_face(camera));
-  ASSERT_EQ(both.face.meshes.size(), 8u);  // 2 x (2 lids, skin, caruncle)
+  ASSERT_EQ(both.face.meshes.size(), 12u);  // 2 x (2 lids, skin, caruncle, 2 tear menisci)
   const auto alone = make(R"({"camera": )" + camera + R"(, "eye": {"side": "left", "position_mm": [31, 0, 0],
       "pupil_radius_mm": 3, "gaze": {"target_mm": [0, 0, 600]}},
     "leds": [{"position_mm": [-40, -60, 600], "radius_mm": 2.5}], "eyelids": {"closedness": 0.2}, "face": {}})");
