@@ -472,9 +472,10 @@ TEST(CliRender, WritesEveryOutputSideBySide) {
   EXPECT_EQ(png.height, 60);
   EXPECT_EQ(png.bits, 16);
   const auto exr = eyeray::io::read_exr(out / "coverage.exr");
-  EXPECT_EQ(exr.planes.size(), 10u);  // 9 labels + glint
+  EXPECT_EQ(exr.planes.size(), 11u);  // 10 labels + glint
   EXPECT_EQ(meta["labels"]["eyelash"], 8);
-  EXPECT_EQ(meta["labels"]["glint"], 9);
+  EXPECT_EQ(meta["labels"]["tear_meniscus"], 9);
+  EXPECT_EQ(meta["labels"]["glint"], 10);
   // Nothing but the outputs: no temporary file is left behind.
   for (const auto& name : entries(out)) EXPECT_EQ(name.find(".tmp"), std::string::npos) << name;
 }

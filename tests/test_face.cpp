@@ -232,7 +232,9 @@ TEST(Face, EyelidMarginsLieOnTheLabelBoundaries) {
     "eyelids": {"closedness": 0.1, )" + no_lashes + "}}";
   check_margins_on_label_boundaries(make(frontal), checked, worst);
   std::cout << checked << " margin points checked, worst " << worst << " px\n";
-  EXPECT_GT(checked, 800);
+  // 1256 without the tear meniscus; the margin seen through its meniscus is hidden (the upper
+  // lid's edge from below, the lower's from above).
+  EXPECT_GT(checked, 500);
 }
 
 // The visible pupil area against the rendered coverage: the pupil coverage summed over the
@@ -535,7 +537,8 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   }
   EXPECT_NEAR(ta.pupil_area.visible_fraction, tb.pupil_area.visible_fraction, 1e-9);
   ASSERT_TRUE(ta.eyelids && tb.eyelids);
-  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 60);
+  // Over 60 without the tear meniscus, which hides the margin seen through it.
+  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 35);
 }
 
 // No window through the face: from cameras close to the eye, rays aimed at points around the

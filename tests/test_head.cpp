@@ -239,7 +239,7 @@ TEST(Head, HidesNothingOfTheEyesTheLidsShowFromTheFront) {
       }
     }
   EXPECT_GT(compared, 20000);
-  EXPECT_GT(points, 500);
+  EXPECT_GT(points, 400);  // over 500 without the tear menisci, which hide the contour seen through them
 }
 
 // Where the head does hide the pupil (the nose, seen from the other side), the truth's flags
@@ -263,7 +263,10 @@ TEST(Head, OcclusionFlagsAgreeWithTheLabels) {
 // The consistency of the render with the truth holds with the whole head present: the
 // coverage's iso-line of the pupil lies on the analytic contour (visible part).
 TEST(Head, RenderedPupilLiesOnItsContour) {
-  const auto s = make_scene(head_scene(camera_at("[-20, -40, 300]", "[-31, 0, 10]", 35.0, "[800, 600]")));
+  // Without the tear menisci, which would cut the pupil's rendered outline under the upper lid
+  // (seen from below): the test is about the pupil's outline with the head.
+  const auto s = make_scene(head_scene(camera_at("[-20, -40, 300]", "[-31, 0, 10]", 35.0, "[800, 600]"), R"({"head": {}})",
+                                       R"({"closedness": 0.2, "tear_meniscus": {"enabled": false}})"));
   auto options = s.truth;
   options.pupil_contour_points = 1024;
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, options, s.face, nullptr, {&*s.second_eye});

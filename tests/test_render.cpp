@@ -769,7 +769,8 @@ TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
     for (int x = 0; x < in.width_px; ++x)
       face_only += render::pixel_bundle_misses(s.camera, render::PixelLensInverse(s.camera, x, y), true, balls);
   std::cout << face_only << " of " << a.size() << " pixels see only the face\n";
-  EXPECT_GT(face_only, static_cast<int>(a.size() / 10));
+  // (A twentieth at least: the tear menisci's balls along both margins count as specular.)
+  EXPECT_GT(face_only, static_cast<int>(a.size() / 20));
   EXPECT_LT(face_only, static_cast<int>(a.size() * 9 / 10));
   // The search of the eyes and LEDs alone (which the non-shading samples use) against the
   // full search, along each pixel centre's ray: where the full search meets the eye or an
@@ -787,7 +788,8 @@ TEST(Render, FacePixelsThatCannotSeeTheEyeTraceOnlyTheirShadingSamples) {
         EXPECT_FALSE(eyes_only.has_value());
         continue;
       }
-      if (full->surface == render::Surface::skin || full->surface == render::Surface::hair) {
+      if (full->surface == render::Surface::skin || full->surface == render::Surface::hair ||
+          full->surface == render::Surface::tear_meniscus) {
         if (eyes_only) {
           EXPECT_LE(full->t, eyes_only->t + 1e-4);
           ++face_first;

@@ -205,7 +205,7 @@ TEST(RenderMemory, DatasetsAndSequencesAreRefusedBeforeAnythingIsWritten) {
   options.output_directory = dir / "dataset";
   options.available_memory = tiny;
   const std::string dataset = refusal([&] { pipeline::run_dataset(spec, options); });
-  EXPECT_EQ(dataset.rfind("sample 0: camera.resolution_px = [640, 480]: the render needs about 31.1 MB", 0), 0u) << dataset;
+  EXPECT_EQ(dataset.rfind("sample 0: camera.resolution_px = [640, 480]: the render needs about 32.3 MB", 0), 0u) << dataset;
   // The dataset's files only: the image, the labels (the truth is no image).
   EXPECT_NE(dataset.find("writing labels.png"), std::string::npos) << dataset;
   EXPECT_NE(dataset.find("outputs: image.png, labels.png."), std::string::npos) << dataset;

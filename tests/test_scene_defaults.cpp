@@ -236,6 +236,9 @@ const std::map<std::string, Value>& values() {
       {"eyelids.gap_mm", [](const D& d) { return Json(d.eyelids->gap_mm); }},
       {"eyelids.thickness_mm", [](const D& d) { return Json(d.eyelids->thickness_mm); }},
       {"eyelids.extent_deg", [](const D& d) { return Json(d.eyelids->extent_deg); }},
+      // eyelids.tear_meniscus
+      {"eyelids.tear_meniscus.enabled", [](const D& d) { return Json(d.eyelids->tear_meniscus); }},
+      {"eyelids.tear_meniscus.height_mm", [](const D& d) { return Json(d.eyelids->tear_meniscus_height_mm); }},
       // eyelids.eyelashes
       {"eyelids.eyelashes.upper.count", [](const D& d) { return Json(d.eyelashes->upper.count); }},
       {"eyelids.eyelashes.lower.count", [](const D& d) { return Json(d.eyelashes->lower.count); }},

@@ -519,8 +519,26 @@ void RayTracer::Impl::add_bounding_balls(const std::vector<const model::Eye*>& e
       for (const auto& p : face_at_keys[key]->meshes[i].positions) radius = std::max(radius, (p - centroid).norm());
       return radius;
     }));
-    // A tear meniscus reflects: its ball is a specular one too.
-    if (is_meniscus_mesh(face.meshes[i], i)) specular_balls.push_back(balls.back());
+    // A tear meniscus reflects: its balls are specular ones too, a ball per run of 256
+    // triangles (a few columns of the strip, about a millimetre long), not the one ball around
+    // the whole arc of the strip, which would cover most of the eye's image.
+    if (is_meniscus_mesh(face.meshes[i], i)) {
+      const auto& mesh = face.meshes[i];
+      constexpr std::size_t run = 256;
+      for (std::size_t first = 0; first < mesh.triangles.size(); first += run) {
+        std::vector<int> vertices;
+        for (std::size_t t = first; t < std::min(first + run, mesh.triangles.size()); ++t)
+          vertices.insert(vertices.end(), mesh.triangles[t].begin(), mesh.triangles[t].end());
+        std::sort(vertices.begin(), vertices.end());
+        vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
+        Vec3 centroid = Vec3::Zero();
+        for (const int v : vertices) centroid += mesh.positions[v] / static_cast<double>(vertices.size());
+        double radius = 0.0;
+        for (std::size_t key = 0; key < key_count; ++key)
+          for (const int v : vertices) radius = std::max(radius, (face_at_keys[key]->meshes[i].positions[v] - centroid).norm());
+        specular_balls.push_back({centroid, radius + 1e-3});
+      }
+    }
   }
   for (std::size_t h = 0; h < face.hairs.size(); ++h) {
     if (face.hairs[h].points.empty()) continue;
