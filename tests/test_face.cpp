@@ -38,7 +38,7 @@ scene::Scene make(const std::string& json) { return eyeray::test_support::make_s
 
 TEST(Face, ClosedEyeShowsNoPupilAndNoGlint) {
   const auto s = make(near_eye(R"({"closedness": 1})"));
-  ASSERT_EQ(s.face.meshes.size(), 2u);
+  ASSERT_EQ(s.face.meshes.size(), 4u);  // lids, tear menisci
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, s.truth, s.face);
   EXPECT_EQ(t.pupil.valid_count, 0);
   EXPECT_FALSE(t.pupil.ellipse.has_value());
@@ -232,7 +232,9 @@ TEST(Face, EyelidMarginsLieOnTheLabelBoundaries) {
     "eyelids": {"closedness": 0.1, )" + no_lashes + "}}";
   check_margins_on_label_boundaries(make(frontal), checked, worst);
   std::cout << checked << " margin points checked, worst " << worst << " px\n";
-  EXPECT_GT(checked, 800);
+  // 1256 without the tear meniscus; the margin seen through its meniscus is hidden (the upper
+  // lid's edge from below, the lower's from above).
+  EXPECT_GT(checked, 500);
 }
 
 // The visible pupil area against the rendered coverage: the pupil coverage summed over the
@@ -349,7 +351,7 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
     "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [80, 40, 1000]}},
     "leds": [{"position_mm": [-14, -2, 38], "radius_mm": 1.0}, {"position_mm": [16, 4, 38], "radius_mm": 1.0}],
     "eyelids": {"closedness": 0.35}, "face": {}})");
-  ASSERT_EQ(s.face.meshes.size(), 4u);  // lids, skin, caruncle
+  ASSERT_EQ(s.face.meshes.size(), 6u);  // lids, skin, caruncle, tear menisci
   ASSERT_FALSE(s.face.hairs.empty());
   auto options = s.truth;
   options.pupil_contour_points = 1024;
@@ -535,7 +537,8 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   }
   EXPECT_NEAR(ta.pupil_area.visible_fraction, tb.pupil_area.visible_fraction, 1e-9);
   ASSERT_TRUE(ta.eyelids && tb.eyelids);
-  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 60);
+  // Over 60 without the tear meniscus, which hides the margin seen through it.
+  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 35);
 }
 
 // No window through the face: from cameras close to the eye, rays aimed at points around the

@@ -137,10 +137,10 @@ TEST(Head, BodyMeshAgreesWithItsSignedDistance) {
 
 TEST(Head, FaceEdgesLieInsideTheBody) {
   const auto s = make_scene(head_scene(camera_at("[0, -20, 600]")));
-  ASSERT_EQ(s.face.meshes.size(), 9u);  // 2 x (2 lids), 2 x (skin, caruncle), the body
-  const model::MeshIndex body({s.face.meshes[8]});
+  ASSERT_EQ(s.face.meshes.size(), 13u);  // 2 x (2 lids), 2 x (skin, caruncle, 2 tear menisci), the body
+  const model::MeshIndex body({s.face.meshes[12]});
   int edges = 0, outside = 0;
-  for (const std::size_t k : {std::size_t{4}, std::size_t{6}}) {
+  for (const std::size_t k : {std::size_t{4}, std::size_t{8}}) {
     const auto& sheet = s.face.meshes[k];
     std::map<std::pair<int, int>, int> uses;
     for (const auto& t : sheet.triangles)
@@ -162,7 +162,7 @@ TEST(Head, FaceEdgesLieInsideTheBody) {
   std::vector<Vec3> mid_a, mid_b;
   for (const auto& p : s.face.meshes[4].positions)
     if (std::abs(p.x()) < 1e-9) mid_a.push_back(p);
-  for (const auto& p : s.face.meshes[6].positions)
+  for (const auto& p : s.face.meshes[8].positions)
     if (std::abs(p.x()) < 1e-9) mid_b.push_back(p);
   ASSERT_EQ(mid_a.size(), mid_b.size());
   ASSERT_GT(mid_a.size(), 100u);
@@ -239,7 +239,7 @@ TEST(Head, HidesNothingOfTheEyesTheLidsShowFromTheFront) {
       }
     }
   EXPECT_GT(compared, 20000);
-  EXPECT_GT(points, 500);
+  EXPECT_GT(points, 400);  // over 500 without the tear menisci, which hide the contour seen through them
 }
 
 // Where the head does hide the pupil (the nose, seen from the other side), the truth's flags
@@ -263,7 +263,10 @@ TEST(Head, OcclusionFlagsAgreeWithTheLabels) {
 // The consistency of the render with the truth holds with the whole head present: the
 // coverage's iso-line of the pupil lies on the analytic contour (visible part).
 TEST(Head, RenderedPupilLiesOnItsContour) {
-  const auto s = make_scene(head_scene(camera_at("[-20, -40, 300]", "[-31, 0, 10]", 35.0, "[800, 600]")));
+  // Without the tear menisci, which would cut the pupil's rendered outline under the upper lid
+  // (seen from below): the test is about the pupil's outline with the head.
+  const auto s = make_scene(head_scene(camera_at("[-20, -40, 300]", "[-31, 0, 10]", 35.0, "[800, 600]"), R"({"head": {}})",
+                                       R"({"closedness": 0.2, "tear_meniscus": {"enabled": false}})"));
   auto options = s.truth;
   options.pupil_contour_points = 1024;
   const auto t = truth::compute_ground_truth(s.camera, s.eye, s.leds, options, s.face, nullptr, {&*s.second_eye});
