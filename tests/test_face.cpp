@@ -181,6 +181,8 @@ void check_margins_on_label_boundaries(scene::Scene s, int& checked, double& wor
     for (std::size_t k = 0; k + 1 < margin->size(); ++k) {
       const auto &p = (*margin)[k], &q = (*margin)[k + 1];
       if (!p.valid || !q.valid) continue;
+      // Seen through a tear meniscus, the labels show the meniscus (the edge is behind it).
+      if (p.through_tear_meniscus || q.through_tear_meniscus) continue;
       const Vec2 d = q.p_img - p.p_img;
       const bool by_column = std::abs(d.y()) <= std::abs(d.x());
       // The pixel centre between p and q on the scan axis, and the polyline there.
@@ -232,8 +234,8 @@ TEST(Face, EyelidMarginsLieOnTheLabelBoundaries) {
     "eyelids": {"closedness": 0.1, )" + no_lashes + "}}";
   check_margins_on_label_boundaries(make(frontal), checked, worst);
   std::cout << checked << " margin points checked, worst " << worst << " px\n";
-  // 1256 without the tear meniscus; the margin seen through its meniscus is hidden (the upper
-  // lid's edge from below, the lower's from above).
+  // 1256 without the tear meniscus; the margin seen through its meniscus is left out (the
+  // upper lid's edge from below, the lower's from above).
   EXPECT_GT(checked, 500);
 }
 
@@ -537,8 +539,7 @@ TEST(Face, RigidMotionOfTheWholeSceneLeavesTheImageUnchanged) {
   }
   EXPECT_NEAR(ta.pupil_area.visible_fraction, tb.pupil_area.visible_fraction, 1e-9);
   ASSERT_TRUE(ta.eyelids && tb.eyelids);
-  // Over 60 without the tear meniscus, which hides the margin seen through it.
-  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 35);
+  EXPECT_GT(eyeray::test_support::expect_same_margins(*ta.eyelids, *tb.eyelids, 1e-5, 1e-6), 60);
 }
 
 // No window through the face: from cameras close to the eye, rays aimed at points around the

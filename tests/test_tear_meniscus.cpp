@@ -360,22 +360,26 @@ TEST(SpuriousReflections, GroundTruthListsThemAndKeepsTheMarginPoints) {
   std::cout << visible << " visible spurious reflections\n";
   EXPECT_GT(visible, 0);
   ASSERT_TRUE(t.eyelids && u.eyelids);
-  int compared = 0, hidden_by_meniscus = 0;
+  // The menisci are transparent to the lid's edge: every margin point the same with and
+  // without them, those seen through one flagged.
+  int compared = 0, through = 0;
   for (int k = 0; k < 2; ++k) {
     const auto& a = k == 0 ? t.eyelids->upper_margin : t.eyelids->lower_margin;
     const auto& b = k == 0 ? u.eyelids->upper_margin : u.eyelids->lower_margin;
     ASSERT_EQ(a.size(), b.size());
     for (std::size_t i = 0; i < a.size(); ++i) {
-      EXPECT_FALSE(a[i].valid && !b[i].valid) << "the meniscus cannot reveal a margin point";
-      hidden_by_meniscus += b[i].valid && !a[i].valid;
-      if (!a[i].valid || !b[i].valid) continue;
-      EXPECT_LT((a[i].p_img - b[i].p_img).norm(), 0.01);
+      ASSERT_EQ(a[i].valid, b[i].valid) << i;
+      EXPECT_FALSE(b[i].through_tear_meniscus);
+      through += a[i].through_tear_meniscus;
+      if (!a[i].valid) continue;
+      EXPECT_LT((a[i].p_img - b[i].p_img).norm(), 1e-9);
       ++compared;
     }
   }
-  std::cout << compared << " margin points the same with and without the meniscus, " << hidden_by_meniscus
-            << " hidden by it\n";
+  std::cout << compared << " margin points the same with and without the meniscus, " << through
+            << " seen through it\n";
   EXPECT_GT(compared, 20);
+  EXPECT_GT(through, 0);
 }
 
 // Rendered labels against the truth, in a frontal view (fx 1500 px, the meniscus ~9 px

@@ -167,6 +167,7 @@ json truth_to_json(const scene::Scene& scene, const std::string& eye_preset,
         for (const auto& m : points)
           a.push_back({{"s", m.s},
                        {"valid", m.valid},
+                       {"through_tear_meniscus", m.through_tear_meniscus},
                        {"p_img_px", m.valid ? vec(m.p_img) : json(nullptr)},
                        {"p_world_mm", m.valid ? vec(m.p_world) : json(nullptr)}});
         return a;

@@ -406,8 +406,15 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
   // the face (skin, caruncle) can only hide a margin point.
   const std::size_t lid_count = std::min<std::size_t>(2, face.meshes.size());
   const model::MeshIndex index(std::vector<model::TriangleMesh>(face.meshes.begin(), face.meshes.begin() + lid_count));
-  const model::Face rest{std::vector<model::TriangleMesh>(face.meshes.begin() + lid_count, face.meshes.end()), {}};
-  const IndexedFace others(rest, other_eyes);
+  // The tear menisci are fluid that the renderer passes straight through (a thin dielectric):
+  // they do not hide the lid's edge, but a point seen through one is flagged.
+  model::Face rest, menisci;
+  for (std::size_t i = lid_count; i < face.meshes.size(); ++i) {
+    const auto& mesh = face.meshes[i];
+    const bool meniscus = !mesh.parts.empty() && mesh.parts.front() == model::MeshPart::tear_meniscus;
+    (meniscus ? menisci : rest).meshes.push_back(mesh);
+  }
+  const IndexedFace others(rest, other_eyes), fluid(menisci);
   const Vec3 c = eye.eyeball_centre_world();
   for (const model::Lid lid : {model::Lid::upper, model::Lid::lower}) {
     auto& margin = lid == model::Lid::upper ? out.upper_margin : out.lower_margin;
@@ -444,6 +451,7 @@ EyelidTruth compute_eyelid_truth(const model::Camera& camera, const model::Eye& 
           const Vec3 o = camera.position_world();
           const bool hidden = others.segment_hits(o, o + (1.0 - 1e-6) * (mp.p_world - o));
           mp.valid = hi - lo < 1e-9 && !hidden;
+          mp.through_tear_meniscus = mp.valid && fluid.segment_hits(o, o + (1.0 - 1e-6) * (mp.p_world - o));
         }
       }
       margin.push_back(mp);

@@ -175,6 +175,10 @@ struct PupilArea {
 struct MarginPoint {
   double s = 0.0;               ///< along the fissure: -1 nasal canthus .. +1 temporal canthus
   bool valid = false;           ///< false where the lids meet (closed), no edge was found, or the rest of the face hides it
+  /// The ray to it crosses a tear meniscus: transparent fluid, which the renderer passes
+  /// straight through, so the edge is still where it is (valid), but the label image shows
+  /// the meniscus there.
+  bool through_tear_meniscus = false;
   Vec2 p_img = Vec2::Zero();    ///< pixel (distorted)
   Vec3 p_world = Vec3::Zero();  ///< where that pixel's ray grazes the lid
 };
