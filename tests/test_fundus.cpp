@@ -96,6 +96,21 @@ double magnification_by_rays(const eyeray::model::EyeGeometry& g) {
   return (q[0] + s0 * w[0]).x() / h;
 }
 
+// The blur cone's half-angle: the defocus r_ent |1/d - A/1000| and the fundus's spread in
+// quadrature (closed form), and in the limit of a perfectly focused eye without spread a
+// floor of 1 urad, so that an LED whose cap holds the axis still covers the whole cone (its
+// share 1, the limit of the bright pupil) instead of none.
+TEST(Fundus, BlurConeHalfAngleAndItsFocusedLimit) {
+  const double r = 1.2, d = 400.0;
+  EXPECT_NEAR(render::fundus_blur_half_angle(r, d, 0.0, 0.0), r / d, 1e-15);
+  EXPECT_NEAR(render::fundus_blur_half_angle(r, d, 1.0, 0.03), std::hypot(r * (1.0 / d - 1e-3), 0.03), 1e-15);
+  const double focused = render::fundus_blur_half_angle(r, d, 1000.0 / d, 0.0);
+  EXPECT_EQ(focused, 1e-6);
+  const double led_cap = 0.002;  // an LED 2 mrad in radius, 0.5 mrad off the axis
+  EXPECT_NEAR(render::cap_overlap_solid_angle(focused, led_cap, 5e-4) / render::cap_solid_angle(focused), 1.0, 1e-9);
+  EXPECT_EQ(render::cap_overlap_solid_angle(focused, led_cap, 3e-3), 0.0);
+}
+
 TEST(Fundus, EntrancePupilMagnificationMatchesRefractedRays) {
   for (const double depth : {3.6, 3.0, 4.2}) {
     eyeray::model::EyeGeometry g;

@@ -19,7 +19,9 @@ double fundus_gain(double fundus_reflectance, double entrance_pupil_radius_mm) {
 double fundus_blur_half_angle(double entrance_pupil_radius_mm, double distance_mm, double accommodation_dioptres,
                               double fundus_blur_rad) {
   const double defocus = entrance_pupil_radius_mm * std::abs(1.0 / distance_mm - accommodation_dioptres / 1000.0);
-  return std::min(std::hypot(defocus, fundus_blur_rad), core::pi / 2);
+  // At least 1 urad: with no blur and no defocus (the eye focused on the camera) the cone
+  // keeps a direction, so that an LED whose cap holds it still lights the pupil (its limit).
+  return std::clamp(std::hypot(defocus, fundus_blur_rad), 1e-6, core::pi / 2);
 }
 
 double cap_solid_angle(double a) {

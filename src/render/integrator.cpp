@@ -144,16 +144,20 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
       settings_(settings),
       coated_(coated_materials(materials)),
       sclera_medium_(materials.sclera_scattering.enabled ? std::optional(sclera_medium(materials)) : std::nullopt),
-      sclera_texture_(materials, eyes.front()->geometry()),
       skin_detail_(materials.skin_detail, eyes.front()->rotation_world_from_head()) {
-  // Each eye its own procedural iris: the first from iris_texture_seed, the others from
-  // seeds mixed from it (an iris image is shared).
+  // Each eye its own procedural iris and conjunctival vessels: the first from
+  // iris_texture_seed and vessel_seed, the others from seeds mixed from them (an iris or
+  // sclera image is shared).
   for (std::size_t k = 0; k < eyes_.size(); ++k) {
     MaterialParameters m = materials;
-    if (k > 0) m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
+    if (k > 0) {
+      m.iris_texture_seed = core::mix64(materials.iris_texture_seed + 0x9e3779b97f4a7c15ull * k);
+      m.conjunctiva.vessel_seed = core::mix64(materials.conjunctiva.vessel_seed + 0x9e3779b97f4a7c15ull * k);
+    }
     iris_textures_.emplace_back(m);
+    sclera_textures_.emplace_back(m, eyes_[k]->geometry());
   }
-  if (sclera_medium_ && sclera_texture_.has_image())
+  if (sclera_medium_ && sclera_textures_.front().has_image())
     throw std::invalid_argument("Integrator: the sclera's image is not supported with its subsurface scattering");
   // The relief of each procedural iris (its generator lives in the texture, which stays put).
   for (const IrisTexture& texture : iris_textures_) {
@@ -344,9 +348,10 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   const CoatedDiffuse& untextured = *coated_[static_cast<std::size_t>(row.surface)];
   // A textured surface (the sclera with its image) has its own albedo at each point.
   std::optional<CoatedDiffuse> textured;
-  if (row.textured && !sclera_texture_.uniform() && st.shade_diffuse) {
+  // (Only an eye's surface is textured: hit_in.eye_index names its eye.)
+  if (row.textured && st.shade_diffuse && !sclera_textures_[hit_in.eye_index].uniform()) {
     const model::Eye& eye = st.eyes ? *st.eyes[hit_in.eye_index] : *eyes_[hit_in.eye_index];
-    textured = untextured.textured(sclera_texture_.relative_reflectance(eye.to_eye(hit_in.point)));
+    textured = untextured.textured(sclera_textures_[hit_in.eye_index].relative_reflectance(eye.to_eye(hit_in.point)));
   }
   const CoatedDiffuse& material = textured ? *textured : untextured;
   // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
@@ -409,7 +414,8 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   // walk's lateral spread (a transport mean free path, ~0.2 mm) does not reach it.
   if (sclera_medium_ && row.surface == Surface::sclera) {
     const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
-    const double layer = sclera_texture_.uniform() ? 1.0 : sclera_texture_.relative_reflectance(eye.to_eye(hit.point));
+    const ScleraTexture& layer_texture = sclera_textures_[hit.eye_index];
+    const double layer = layer_texture.uniform() ? 1.0 : layer_texture.relative_reflectance(eye.to_eye(hit.point));
     return radiance + shade_subsurface(hit, d, beta_d * (1.0 - f) * layer, st, rng);
   }
 

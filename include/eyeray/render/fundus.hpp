@@ -30,7 +30,8 @@ double fundus_gain(double fundus_reflectance, double entrance_pupil_radius_mm);
 /// Half-angle (rad) of the cone of directions whose light lands on the retinal spot that
 /// sends light back towards a point at distance `distance_mm` from the cornea: the defocus
 /// blur r_ent |1 / distance - accommodation / 1000| (rad; dioptres = 1 / m) combined in
-/// quadrature with the fundus's own spread `fundus_blur_rad`; at most pi / 2.
+/// quadrature with the fundus's own spread `fundus_blur_rad`; at least 1e-6 (so that an LED
+/// on the axis still lights a perfectly focused eye's pupil), at most pi / 2.
 double fundus_blur_half_angle(double entrance_pupil_radius_mm, double distance_mm, double accommodation_dioptres,
                               double fundus_blur_rad);
 

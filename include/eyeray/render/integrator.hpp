@@ -120,7 +120,8 @@ class Integrator {
   /// Per surface: its material where it is coated diffuse (the sclera, skin, hair).
   std::array<std::optional<CoatedDiffuse>, surface_count> coated_;
   std::optional<ScatteringMedium> sclera_medium_;  ///< the sclera's medium, when its scattering is on
-  ScleraTexture sclera_texture_;            ///< the sclera's image (uniform without one), shared by the eyes
+  /// Per eye: the sclera's image (shared) and its conjunctiva's vessels (each eye its own seed).
+  std::vector<ScleraTexture> sclera_textures_;
   SkinDetail skin_detail_;
   bool face_first_test_ = false;  ///< non-shading samples search the eyes and LEDs first (see trace)
   const ExposureMotion* motion_ = nullptr;
