@@ -9,6 +9,7 @@
 #include <tbb/task_arena.h>
 
 #include <cmath>
+#include <memory>
 #include <iostream>
 #include <opencv2/imgproc.hpp>
 
@@ -889,6 +890,56 @@ TEST(Render, RussianRouletteIsUnbiased) {
               << ", difference " << mean << " +- " << se << "\n";
     ASSERT_GT(mean_without, 0.0);
     EXPECT_LT(std::abs(mean), 4.0 * se + 1e-9) << c.transpose();
+  }
+}
+
+// The padded Owen-Sobol sets of the first two diffuse vertices (settings.padded_sobol) are
+// unbiased: against the PCG32 streams, block means on the iris, the pupil and the sclera
+// agree within 4 standard errors (two LEDs, a graded environment, 16 of 64 samples shading).
+// And they are what they are for: the per-pixel Monte Carlo variance, from two seeds each
+// (E (a - b)^2 / 2), is lower with them on every block.
+TEST(Render, PaddedSobolIsUnbiasedAndLessNoisy) {
+  auto s = make_scene(R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10],
+      "focal_length_mm": 2.8, "pixel_pitch_um": 3, "f_number": 4},
+    "eye": {"pupil_radius_mm": 2.5, "gaze": {"target_mm": [80, 40, 1000]}},
+    "leds": [{"position_mm": [-12, -20, 34], "radius_mm": 0.5, "viewing_angle_deg": 60},
+             {"position_mm": [24, -16, 30], "radius_mm": 0.5, "viewing_angle_deg": 60}],
+    "render": {"samples_per_pixel": 64, "shading_samples_per_pixel": 16, "max_bounces": 4,
+               "environment": {"zenith_radiance": 0.0003, "nadir_radiance": 0.0001}}})");
+  const render::RayTracer tracer(s.eye, s.leds);
+  std::vector<std::unique_ptr<render::Integrator>> integrators;  // padded seeds 0, 1; unpadded 2, 3
+  for (int k = 0; k < 4; ++k) {
+    render::RenderSettings settings = s.render;
+    settings.padded_sobol = k < 2;
+    settings.seed = static_cast<std::uint64_t>(k);
+    integrators.push_back(std::make_unique<render::Integrator>(s.camera, s.eye, s.leds, tracer, s.materials, settings));
+  }
+  const truth::GroundTruth t = truth::compute_ground_truth(s.camera, s.eye, s.leds, {});
+  const Vec2 pupil = t.pupil.ellipse->ellipse.centre;
+  const Vec2 iris = 0.5 * (t.pupil.ellipse->ellipse.point_at(2.0) + t.iris.ellipse->ellipse.point_at(2.0));
+  for (const Vec2& c : {pupil, iris, Vec2(330.0, 420.0)}) {
+    double sum = 0.0, sum2 = 0.0, mean_off = 0.0, var_on = 0.0, var_off = 0.0;
+    int n = 0;
+    for (int y = static_cast<int>(c.y()) - 8; y < static_cast<int>(c.y()) + 8; ++y)
+      for (int x = static_cast<int>(c.x()) - 8; x < static_cast<int>(c.x()) + 8; ++x) {
+        double v[4];
+        for (int k = 0; k < 4; ++k) v[k] = integrators[k]->pixel(x, y);
+        const double d = 0.5 * (v[0] + v[1]) - 0.5 * (v[2] + v[3]);
+        sum += d;
+        sum2 += d * d;
+        mean_off += 0.5 * (v[2] + v[3]);
+        var_on += 0.5 * (v[0] - v[1]) * (v[0] - v[1]);
+        var_off += 0.5 * (v[2] - v[3]) * (v[2] - v[3]);
+        ++n;
+      }
+    mean_off /= n;
+    const double mean = sum / n, se = std::sqrt(std::max(0.0, sum2 / n - mean * mean) / n);
+    std::cout << "block at (" << c.x() << ", " << c.y() << "): PCG32 " << mean_off << ", difference " << mean
+              << " +- " << se << "; relative noise per pixel " << std::sqrt(var_on / n) / mean_off << " padded, "
+              << std::sqrt(var_off / n) / mean_off << " PCG32\n";
+    ASSERT_GT(mean_off, 0.0);
+    EXPECT_LT(std::abs(mean), 4.0 * se + 1e-9) << c.transpose();
+    EXPECT_LT(var_on, var_off) << c.transpose();
   }
 }
 

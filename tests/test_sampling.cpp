@@ -19,7 +19,7 @@ using eyeray::core::Vec3;
 using namespace eyeray::render;
 using eyeray::test_statistics::chi_square_p;
 
-constexpr int kTests = 18;                       // chi-square tests in this file
+constexpr int kTests = 22;                       // chi-square tests in this file
 constexpr double kAlpha = 0.01 / kTests;         // family-wise 1 % (Bonferroni)
 
 /// Simpson's rule.
@@ -238,6 +238,53 @@ TEST(Sampling, OwenScrambledSobolIsANetAndUniform) {
     }
     EXPECT_GT(chi_square_p(observed, probability, total), kAlpha) << "dimension " << dim;
   }
+}
+
+// Padding (the renderer's per-vertex sets, settings.padded_sobol): the sets of one pixel for
+// different dimension pairs, taken at the same sample index, must be independent, so that a
+// sample's lens point, bounce direction and LED points are not correlated with its pixel
+// point. Joint chi-square of (pair 0's x, pair k's x) and (pair 0's y, pair k's y) over the
+// first 16 samples of 4000 pixels (8 x 8 bins); and each padded pair's first 16 points are a
+// (0, 4, 2)-net (one point in each 4 x 4 cell).
+TEST(Sampling, PaddedOwenSobolPairsAreIndependent) {
+  for (std::uint64_t pair : {2ull, 7ull}) {
+    for (int dim = 0; dim < 2; ++dim) {
+      constexpr int bins = 8;
+      std::vector<double> observed(bins * bins, 0.0), probability(bins * bins, 1.0 / (bins * bins));
+      double total = 0.0;
+      for (std::uint64_t pixel = 0; pixel < 4000; ++pixel) {
+        const eyeray::core::OwenSobol2D base(21, pixel, 0), padded(21, pixel, pair);
+        for (std::uint32_t i = 0; i < 16; ++i) {
+          const Vec2 a = base.at(i), b = padded.at(i);
+          const double ua = dim == 0 ? a.x() : a.y(), ub = dim == 0 ? b.x() : b.y();
+          observed[static_cast<int>(ua * bins) * bins + static_cast<int>(ub * bins)] += 1.0;
+          total += 1.0;
+        }
+        if (pixel < 50 && dim == 0) {
+          std::vector<int> count(16, 0);
+          for (std::uint32_t i = 0; i < 16; ++i) {
+            const Vec2 u = padded.at(i);
+            ++count[static_cast<int>(u.y() * 4) * 4 + static_cast<int>(u.x() * 4)];
+          }
+          for (int c : count) ASSERT_EQ(c, 1) << "pair " << pair << ", pixel " << pixel;
+        }
+      }
+      EXPECT_GT(chi_square_p(observed, probability, total), kAlpha) << "pair " << pair << ", dimension " << dim;
+    }
+  }
+  // The harness sees a correlation of this size: pair 0's x against itself shifted by a
+  // quarter (a dependent "padding") is rejected.
+  std::vector<double> observed(64, 0.0), probability(64, 1.0 / 64);
+  double total = 0.0;
+  for (std::uint64_t pixel = 0; pixel < 4000; ++pixel) {
+    const eyeray::core::OwenSobol2D base(21, pixel, 0);
+    for (std::uint32_t i = 0; i < 16; ++i) {
+      const double ua = base.at(i).x(), ub = std::fmod(ua + 0.25, 1.0);
+      observed[static_cast<int>(ua * 8) * 8 + static_cast<int>(ub * 8)] += 1.0;
+      total += 1.0;
+    }
+  }
+  EXPECT_LT(chi_square_p(observed, probability, total), kAlpha);
 }
 
 }  // namespace

@@ -75,6 +75,21 @@ constexpr int max_events = 64;  // a guard against endless internal reflection
 
 }  // namespace
 
+namespace {
+/// Diffuse vertices (the first, and the one after its bounce) whose random numbers come from
+/// padded Owen-Sobol sets (settings.padded_sobol); and the uses at each vertex: the bounce
+/// direction, the iris's LED pick, then one per LED (NEE or MNEE).
+constexpr int padded_vertices = 2;
+enum PaddedUse : int { use_bounce = 0, use_led_pick = 1, use_led = 2 };
+/// A camera sample's padded sets: keyed by the pixel's set key and index, point
+/// `sample_index` of each; unused when `on` is false.
+struct PaddedSets {
+  bool on = false;
+  std::uint64_t set_key = 0, pixel_index = 0;
+  std::uint32_t sample_index = 0;
+};
+}  // namespace
+
 struct Integrator::PixelCache {
   std::vector<CorneaSamplingPoint> cornea_sampling;  // per LED, for first diffuse vertices
   std::vector<double> led_irradiance;  // per LED, MNEE at the pixel's first iris vertex (< 0: none yet)
@@ -104,7 +119,22 @@ struct Integrator::PathState {
   int bounces = 0;                      // diffuse vertices so far
   int splits = 0;
   int events = 0;
+  PaddedSets padded;                    // the camera sample's padded Owen-Sobol sets
 };
+
+namespace {
+/// Whether the path's current diffuse vertex draws from padded sets.
+bool padded_at(const PaddedSets& sets, int bounces) { return sets.on && bounces < padded_vertices; }
+/// The 2-D point for `use` there: point sample_index of the set of (pixel, vertex, use)
+/// (pairs 0 and 1 are the pixel's and the lens's). Each point of an Owen-scrambled set is
+/// uniform on [0, 1)^2, so it replaces two numbers of the PCG32 stream without bias; the
+/// padded sets stratify a pixel's shading samples (indices 0 .. K - 1, a (0, m, 2)-net for
+/// K = 2^m) in each use, independently of the others and of the pixel and lens.
+Vec2 padded_point(const PaddedSets& sets, int bounces, int use, std::size_t led_count) {
+  const std::uint64_t pair = 2 + static_cast<std::uint64_t>(bounces) * (use_led + led_count) + use;
+  return core::OwenSobol2D(sets.set_key, sets.pixel_index, pair).at(sets.sample_index);
+}
+}  // namespace
 
 namespace {
 /// The coated diffuse materials, by surface (none for the other shadings).
@@ -367,10 +397,12 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   }
 
   // Next-event estimation: each LED by the solid angle of its sphere, MIS with the BSDF.
+  const bool padded = padded_at(st.padded, st.bounces);
   const bool bounce_follows = st.bounces + 1 <= settings_.max_bounces;
   for (std::size_t j = 0; j < leds_.size(); ++j) {
     const model::Led& led = leds_[j];
-    const Vec2 u(rng.next_double(), rng.next_double());
+    const Vec2 u = padded ? padded_point(st.padded, st.bounces, use_led + static_cast<int>(j), leds_.size())
+                          : Vec2(rng.next_double(), rng.next_double());
     const SphereDirection s = sample_sphere_solid_angle(hit.point, led.position_world(), led.parameters().radius_mm, u);
     const double cos_o = s.direction.dot(n);
     if (cos_o <= 0.0) continue;
@@ -387,7 +419,9 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
+  const Vec2 u_bounce = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
+                               : Vec2{rng.next_double(), rng.next_double()};
+  const Vec3 local = sample_cosine_hemisphere(u_bounce);
   double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
@@ -511,8 +545,10 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
                          (!st.eyes || st.cache->axis.dot(eye.optical_axis_world()) >= std::cos(core::deg_to_rad(1.0)));
   // MNEE of LED j: {the irradiance, the same before the relief's shadowing} (the second for the
   // pixel's shares of the LEDs, which should not hinge on one sample's shadow).
+  const bool padded = padded_at(st.padded, st.bounces);
   auto mnee = [&](std::size_t j) {
-    const Vec2 u(rng.next_double(), rng.next_double());
+    const Vec2 u = padded ? padded_point(st.padded, st.bounces, use_led + static_cast<int>(j), leds_.size())
+                          : Vec2(rng.next_double(), rng.next_double());
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.
     CorneaSamplingPoint* shared = first_diffuse && use_cache ? &st.cache->cornea_sampling[j] : nullptr;
     Vec3 w_x;
@@ -530,7 +566,8 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
       for (const double e : *cached) total += e;
     if (total > 0.0) {
       constexpr double delta = 0.1;
-      const double pick = rng.next_double();
+      const double pick =
+          padded ? padded_point(st.padded, st.bounces, use_led_pick, led_count).x() : rng.next_double();
       double cumulative = 0.0;
       std::size_t j = 0;
       double p_j = 0.0;
@@ -558,7 +595,9 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
   double next_beta = beta * albedo;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
+  const Vec2 u_bounce = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
+                               : Vec2{rng.next_double(), rng.next_double()};
+  const Vec3 local = sample_cosine_hemisphere(u_bounce);
   // About the relief's normal a direction can point into the iris plane: into the relief
   // itself (light between its folds, not followed).
   if (relief && to_world(local, n).dot(n_plane) <= 0.0) return radiance;
@@ -643,7 +682,10 @@ double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st,
   // one direction uniform in the cone, traced out of the eye as a bounce; an LED it meets
   // counts nothing (counted above).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const Vec3 w = in_cone({rng.next_double(), rng.next_double()});
+  const bool padded = padded_at(st.padded, st.bounces);
+  const Vec2 u_cone = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
+                             : Vec2{rng.next_double(), rng.next_double()};
+  const Vec3 w = in_cone(u_cone);
   const double t_in = transmission_in(w);
   if (t_in == 0.0) return radiance;
   PathState next = st;
@@ -771,6 +813,7 @@ double Integrator::pixel(int x, int y) const {
       state.head = &head_now;
     }
     state.cache = &cache;
+    state.padded = {settings_.padded_sobol, set_key, pixel_index, index};
     state.shade_diffuse = s < shading;
     state.shading_weight = static_cast<double>(settings_.samples_per_pixel) / shading;
     sum += trace(ray.origin, ray.direction, 1.0, state, rng);

@@ -57,6 +57,13 @@ struct RenderSettings {
   /// vertices. Off only to test it against the walk alone (an LED met after the walk's exit
   /// then counts in full).
   bool subsurface_next_event = true;
+  /// The random numbers of the first two diffuse vertices of a camera sample (the bounce
+  /// direction, the LED picked at the iris, each LED's NEE or MNEE sample) from Owen-scrambled
+  /// Sobol sets of their own, one per (pixel, vertex, use), indexed by the camera sample, so
+  /// that a pixel's shading samples are stratified in each of them as in the pixel and the
+  /// lens ("padding"); false: from the sample's PCG32 stream, as before (to measure the gain,
+  /// and to test the two against each other).
+  bool padded_sobol = true;
 };
 
 }  // namespace eyeray::render
