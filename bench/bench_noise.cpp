@@ -11,8 +11,10 @@
 // Carlo variance, with no reference image whose own noise would have to be subtracted. The
 // relative RMSE is sqrt(mean over the region of (a - b)^2 / 2) / mean of (a + b) / 2; the
 // DN figures are the same with each pixel's radiance-to-DN factor (exposure, gain, QE,
-// vignetting), before the lens PSF (which would smooth the noise; the per-pixel figure is the
-// stricter one). Regions: pixels whose 4 x 4 label coverage is all one label and whose 8
+// vignetting), before the lens PSF (the stricter figure); beside it the same noise after the
+// PSF (the difference image convolved with sensor.psf, as the sensor blurs the mean photons
+// before adding its own noise: what sensor.png holds), and the median pixel's noise (robust
+// to the few very noisy pixels at the LEDs' highlights and the lashes' shadows). Regions: pixels whose 4 x 4 label coverage is all one label and whose 8
 // neighbours carry the same label (no edges, no glints), inside a crop around the eye(s): the
 // bounding box of the sclera and iris labels, grown by a quarter of its size each side. The
 // exposure is the set-up's auto-exposure on a full frame rendered at 4 samples per pixel (a
@@ -23,7 +25,9 @@
 // renderer before them: PCG32 streams) and on (/padded:1, render.padded_sobol's default).
 // Usage: build/bench/eyeray_bench_noise [--benchmark_filter=REGEX]; every figure is a counter
 // (and a table on stderr). EYERAY_NOISE_SPP / EYERAY_NOISE_SHADING override the scene's
-// samples_per_pixel / shading_samples_per_pixel.
+// samples_per_pixel / shading_samples_per_pixel, EYERAY_NOISE_BRANCHES the first bounce's
+// branches (render.first_bounce_branches); for diagnosis, EYERAY_NOISE_BOUNCES the
+// max_bounces, and EYERAY_NOISE_SMOOTH_SKIN (any value) turns the skin's pores and lines off.
 // Deterministic (fixed seeds), so valid on a loaded machine; only the times vary.
 #include <benchmark/benchmark.h>
 #include <tbb/parallel_for.h>
@@ -60,6 +64,9 @@ struct RegionNoise {
   // LEDs' highlights on the sclera's coat): median |a - b| / sqrt 2 over the region, divided
   // by 0.6745 (the median of a half-normal of unit sigma).
   double mc_noise_median_dn = 0.0;
+  // The RMS Monte Carlo noise in the sensor's frame: the difference image convolved with the
+  // lens PSF (sensor.psf, as the sensor applies it to the mean photons, before its own noise).
+  double mc_noise_psf_dn = 0.0;
 };
 
 constexpr std::array<render::Label, 3> regions = {render::Label::skin, render::Label::sclera, render::Label::iris};
@@ -79,6 +86,10 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   // Optional overrides of the sample counts, for noise at other settings (equal-noise runs).
   if (const char* v = std::getenv("EYERAY_NOISE_SPP")) s.render.samples_per_pixel = std::atoi(v);
   if (const char* v = std::getenv("EYERAY_NOISE_SHADING")) s.render.shading_samples_per_pixel = std::atoi(v);
+  // Diagnostics: which part of the light the noise is in.
+  if (const char* v = std::getenv("EYERAY_NOISE_BRANCHES")) s.render.first_bounce_branches = std::atoi(v);
+  if (const char* v = std::getenv("EYERAY_NOISE_BOUNCES")) s.render.max_bounces = std::atoi(v);
+  if (std::getenv("EYERAY_NOISE_SMOOTH_SKIN")) s.materials.skin_detail.pore_depth_mm = s.materials.skin_detail.line_depth_mm = 0.0;
   const eyeray::pipeline::SceneRenderer renderer(d, s);
   const auto eyes = scene::scene_eyes(s);
   const auto& in = s.camera.intrinsics();
@@ -133,11 +144,32 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   const std::vector<float> b = render_crop(integrator_b, crop);
 
   const double k_dn = params.gain_dn_per_e;
+  // (a - b) in DN, and the same through the PSF (clamped to the crop's edge).
+  std::vector<double> diff_dn(a.size()), diff_psf_dn(a.size(), 0.0);
+  for (int j = 0; j < crop.height; ++j)
+    for (int i = 0; i < crop.width; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * crop.width + i;
+      diff_dn[k] = k_dn * params.quantum_efficiency * sensor_model.photons_per_radiance(crop.x0 + i, crop.y0 + j) *
+                   time_scale * (double(a[k]) - b[k]);
+    }
+  const sensor::PsfKernel& psf = sensor_model.psf();
+  tbb::parallel_for(0, crop.height, [&](int j) {
+    for (int i = 0; i < crop.width; ++i) {
+      double sum = 0.0;
+      for (int dy = -psf.radius_px; dy <= psf.radius_px; ++dy)
+        for (int dx = -psf.radius_px; dx <= psf.radius_px; ++dx) {
+          const int ii = std::clamp(i - dx, 0, crop.width - 1), jj = std::clamp(j - dy, 0, crop.height - 1);
+          sum += psf.at(dx, dy) * diff_dn[static_cast<std::size_t>(jj) * crop.width + ii];
+        }
+      diff_psf_dn[static_cast<std::size_t>(j) * crop.width + i] = sum;
+    }
+  });
   const double dark_e = params.dark_current_e_per_s * 1e-3 * exposure_ms;
   const double temporal_dark_e2 = params.read_noise_e * params.read_noise_e + params.row_noise_e * params.row_noise_e + dark_e;
   std::array<RegionNoise, regions.size()> out{};
   for (std::size_t r = 0; r < regions.size(); ++r) {
     const render::Label label = regions[r];
+    double sum_psf_var_dn2 = 0.0;
     double sum_mean = 0.0, sum_var = 0.0, sum_signal_dn = 0.0, sum_mc_dn2 = 0.0, sum_sensor_dn2 = 0.0;
     long count = 0;
     std::vector<double> abs_diff_dn;
@@ -163,6 +195,7 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
         sum_signal_dn += k_dn * mu_e;
         sum_mc_dn2 += k_dn * k_dn * e_per_radiance * e_per_radiance * var;
         sum_sensor_dn2 += k_dn * k_dn * (temporal_dark_e2 + mu_e) + 1.0 / 12.0;
+        sum_psf_var_dn2 += 0.5 * diff_psf_dn[k] * diff_psf_dn[k];
         abs_diff_dn.push_back(k_dn * e_per_radiance * std::abs(double(a[k]) - b[k]) / std::sqrt(2.0));
         ++count;
       }
@@ -176,6 +209,7 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
     const auto middle = abs_diff_dn.begin() + static_cast<long>(abs_diff_dn.size() / 2);
     std::nth_element(abs_diff_dn.begin(), middle, abs_diff_dn.end());
     o.mc_noise_median_dn = *middle / 0.6745;
+    o.mc_noise_psf_dn = std::sqrt(sum_psf_var_dn2 / count);
   }
   std::fprintf(stderr, "%s, padded Sobol %s: crop %d,%d %dx%d, exposure %.4g ms, spp %d (shading %d)\n",
                name.c_str(), padded ? "on" : "off", crop.x0, crop.y0, crop.width, crop.height, exposure_ms,
@@ -184,10 +218,11 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
     const RegionNoise& o = out[r];
     std::fprintf(stderr,
                  "  %-7s %6ld px  signal %8.2f DN  MC %7.3f DN (median pixel %7.3f)  sensor %7.3f DN  ratio %6.3f "
-                 "(median pixel %6.3f)  rel.RMSE %.4f\n",
+                 "(median pixel %6.3f)  rel.RMSE %.4f  MC after PSF %7.3f DN (ratio %6.3f)\n",
                  render::label_name(regions[r]), o.pixels, o.signal_dn, o.mc_noise_dn, o.mc_noise_median_dn,
                  o.sensor_noise_dn, o.sensor_noise_dn > 0 ? o.mc_noise_dn / o.sensor_noise_dn : 0.0,
-                 o.sensor_noise_dn > 0 ? o.mc_noise_median_dn / o.sensor_noise_dn : 0.0, o.relative_rmse);
+                 o.sensor_noise_dn > 0 ? o.mc_noise_median_dn / o.sensor_noise_dn : 0.0, o.relative_rmse,
+                 o.mc_noise_psf_dn, o.sensor_noise_dn > 0 ? o.mc_noise_psf_dn / o.sensor_noise_dn : 0.0);
   }
   return out;
 }
@@ -206,6 +241,8 @@ void BM_NoiseSkinScleraIris(benchmark::State& state, const std::string& name) {
     state.counters[label + "_ratio"] = o.sensor_noise_dn > 0 ? o.mc_noise_dn / o.sensor_noise_dn : 0.0;
     state.counters[label + "_rel_rmse"] = o.relative_rmse;
     state.counters[label + "_mc_noise_median_dn"] = o.mc_noise_median_dn;
+    state.counters[label + "_mc_noise_psf_dn"] = o.mc_noise_psf_dn;
+    state.counters[label + "_ratio_psf"] = o.sensor_noise_dn > 0 ? o.mc_noise_psf_dn / o.sensor_noise_dn : 0.0;
     state.counters[label + "_ratio_median"] = o.sensor_noise_dn > 0 ? o.mc_noise_median_dn / o.sensor_noise_dn : 0.0;
   }
   state.counters["crop_render_s"] = seconds;

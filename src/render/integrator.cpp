@@ -123,6 +123,18 @@ struct Integrator::PathState {
 };
 
 namespace {
+/// Branch b of B of a first diffuse vertex's bounce: its throughput is 1 / B of the vertex's
+/// (roulette compares it with the scale divided alike), and with padded sets its points are
+/// index s B + b of each set (s the camera sample), so that a pixel's K shading samples draw
+/// the first K B points, a net again. B = 1: the state itself.
+template <class State>
+State bounce_branch(const State& st, int b, int branches) {
+  State branch = st;
+  if (branches == 1) return branch;
+  branch.roulette_scale = st.roulette_scale / branches;
+  branch.padded.sample_index = st.padded.sample_index * static_cast<std::uint32_t>(branches) + static_cast<std::uint32_t>(b);
+  return branch;
+}
 /// Whether the path's current diffuse vertex draws from padded sets.
 bool padded_at(const PaddedSets& sets, int bounces) { return sets.on && bounces < padded_vertices; }
 /// The 2-D point for `use` there: point sample_index of the set of (pixel, vertex, use)
@@ -419,12 +431,17 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const Vec2 u_bounce = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
-                               : Vec2{rng.next_double(), rng.next_double()};
-  const Vec3 local = sample_cosine_hemisphere(u_bounce);
-  double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
-  if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
+  const int branches = st.camera_chain ? first_bounce_branches() : 1;
+  for (int b = 0; b < branches; ++b) {
+    const PathState branch = bounce_branch(st, b, branches);
+    const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
+                                 : Vec2{rng.next_double(), rng.next_double()};
+    const Vec3 local = sample_cosine_hemisphere(u_bounce);
+    double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi / branches;
+    if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
+    radiance += diffuse_bounce(hit.point, n, local, next_beta, branch, false, rng);
+  }
+  return radiance;
 }
 
 double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double beta, PathState st,
@@ -593,15 +610,20 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   }
   // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
-  double next_beta = beta * albedo;
-  if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  const Vec2 u_bounce = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
-                               : Vec2{rng.next_double(), rng.next_double()};
-  const Vec3 local = sample_cosine_hemisphere(u_bounce);
-  // About the relief's normal a direction can point into the iris plane: into the relief
-  // itself (light between its folds, not followed).
-  if (relief && to_world(local, n).dot(n_plane) <= 0.0) return radiance;
-  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
+  const int branches = first_diffuse ? first_bounce_branches() : 1;
+  for (int b = 0; b < branches; ++b) {
+    const PathState branch = bounce_branch(st, b, branches);
+    double next_beta = beta * albedo / branches;
+    if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
+    const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
+                                 : Vec2{rng.next_double(), rng.next_double()};
+    const Vec3 local = sample_cosine_hemisphere(u_bounce);
+    // About the relief's normal a direction can point into the iris plane: into the relief
+    // itself (light between its folds, not followed).
+    if (relief && to_world(local, n).dot(n_plane) <= 0.0) continue;
+    radiance += diffuse_bounce(hit.point, n, local, next_beta, branch, true, rng);
+  }
+  return radiance;
 }
 
 double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st, core::Pcg32& rng) const {

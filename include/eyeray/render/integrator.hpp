@@ -8,6 +8,7 @@
 // docs/rendering.md.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -72,6 +73,8 @@ class Integrator {
   std::vector<float> render(const std::function<void(int rows_done, int rows_total)>& progress = {}) const;
 
   const RenderSettings& settings() const { return settings_; }
+  /// The bounce directions at a first diffuse vertex (render.first_bounce_branches, at least 1).
+  int first_bounce_branches_in_effect() const { return first_bounce_branches(); }
   /// The number of shading samples per pixel in effect.
   int shading_samples() const;
   /// The iris texture of eye `eye_index` (each eye draws its own procedural iris).
@@ -86,6 +89,7 @@ class Integrator {
   struct PixelCache;
   struct PathState;
   double roulette_on() const { return settings_.russian_roulette ? 1.0 : 0.0; }
+  int first_bounce_branches() const { return std::max(1, settings_.first_bounce_branches); }
   double trace(core::Vec3 origin, core::Vec3 direction, double throughput, PathState state,
                core::Pcg32& rng) const;
   /// A diffuse surface outside the eye, with or without a smooth coat: the sclera, skin or

@@ -64,6 +64,10 @@ struct RenderSettings {
   /// lens ("padding"); false: from the sample's PCG32 stream, as before (to measure the gain,
   /// and to test the two against each other).
   bool padded_sobol = true;
+  /// Directions of the bounce at a camera sample's first diffuse vertex (each weighted 1 / B):
+  /// the indirect light carries nearly all of a typical skin, sclera or iris pixel's Monte
+  /// Carlo noise, and B branches cost far less than B times the samples.
+  int first_bounce_branches = 1;
 };
 
 }  // namespace eyeray::render
