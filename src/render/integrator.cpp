@@ -79,6 +79,21 @@ constexpr int max_events = 64;  // a guard against endless internal reflection
 
 }  // namespace
 
+namespace {
+/// Diffuse vertices (the first, and the one after its bounce) whose random numbers come from
+/// padded Owen-Sobol sets (settings.padded_sobol); and the uses at each vertex: the bounce
+/// direction, the iris's LED pick, then one per LED (NEE or MNEE).
+constexpr int padded_vertices = 2;
+enum PaddedUse : int { use_bounce = 0, use_led_pick = 1, use_led = 2 };
+/// A camera sample's padded sets: keyed by the pixel's set key and index, point
+/// `sample_index` of each; unused when `on` is false.
+struct PaddedSets {
+  bool on = false;
+  std::uint64_t set_key = 0, pixel_index = 0;
+  std::uint32_t sample_index = 0;
+};
+}  // namespace
+
 struct Integrator::PixelCache {
   std::vector<CorneaSamplingPoint> cornea_sampling;  // per LED, for first diffuse vertices
   std::vector<double> led_irradiance;  // per LED, MNEE at the pixel's first iris vertex (< 0: none yet)
@@ -108,7 +123,34 @@ struct Integrator::PathState {
   int bounces = 0;                      // diffuse vertices so far
   int splits = 0;
   int events = 0;
+  PaddedSets padded;                    // the camera sample's padded Owen-Sobol sets
 };
+
+namespace {
+/// Branch b of B of a first diffuse vertex's bounce: its throughput is 1 / B of the vertex's
+/// (roulette compares it with the scale divided alike), and with padded sets its points are
+/// index s B + b of each set (s the camera sample), so that a pixel's K shading samples draw
+/// the first K B points, a net again. B = 1: the state itself.
+template <class State>
+State bounce_branch(const State& st, int b, int branches) {
+  State branch = st;
+  if (branches == 1) return branch;
+  branch.roulette_scale = st.roulette_scale / branches;
+  branch.padded.sample_index = st.padded.sample_index * static_cast<std::uint32_t>(branches) + static_cast<std::uint32_t>(b);
+  return branch;
+}
+/// Whether the path's current diffuse vertex draws from padded sets.
+bool padded_at(const PaddedSets& sets, int bounces) { return sets.on && bounces < padded_vertices; }
+/// The 2-D point for `use` there: point sample_index of the set of (pixel, vertex, use)
+/// (pairs 0 and 1 are the pixel's and the lens's). Each point of an Owen-scrambled set is
+/// uniform on [0, 1)^2, so it replaces two numbers of the PCG32 stream without bias; the
+/// padded sets stratify a pixel's shading samples (indices 0 .. K - 1, a (0, m, 2)-net for
+/// K = 2^m) in each use, independently of the others and of the pixel and lens.
+Vec2 padded_point(const PaddedSets& sets, int bounces, int use, std::size_t led_count) {
+  const std::uint64_t pair = 2 + static_cast<std::uint64_t>(bounces) * (use_led + led_count) + use;
+  return core::OwenSobol2D(sets.set_key, sets.pixel_index, pair).at(sets.sample_index);
+}
+}  // namespace
 
 namespace {
 /// The coated diffuse materials, by surface (none for the other shadings).
@@ -420,10 +462,12 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   }
 
   // Next-event estimation: each LED by the solid angle of its sphere, MIS with the BSDF.
+  const bool padded = padded_at(st.padded, st.bounces);
   const bool bounce_follows = st.bounces + 1 <= settings_.max_bounces;
   for (std::size_t j = 0; j < leds_.size(); ++j) {
     const model::Led& led = leds_[j];
-    const Vec2 u(rng.next_double(), rng.next_double());
+    const Vec2 u = padded ? padded_point(st.padded, st.bounces, use_led + static_cast<int>(j), leds_.size())
+                          : Vec2(rng.next_double(), rng.next_double());
     const SphereDirection s = sample_sphere_solid_angle(hit.point, led.position_world(), led.parameters().radius_mm, u);
     const double cos_o = s.direction.dot(n);
     if (cos_o <= 0.0) continue;
@@ -440,10 +484,17 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
-  double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi;
-  if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, false, rng);
+  const int branches = st.camera_chain ? first_bounce_branches() : 1;
+  for (int b = 0; b < branches; ++b) {
+    const PathState branch = bounce_branch(st, b, branches);
+    const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
+                                 : Vec2{rng.next_double(), rng.next_double()};
+    const Vec3 local = sample_cosine_hemisphere(u_bounce);
+    double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi / branches;
+    if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
+    radiance += diffuse_bounce(hit.point, n, local, next_beta, branch, false, rng);
+  }
+  return radiance;
 }
 
 double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double beta, PathState st,
@@ -564,8 +615,10 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
                          (!st.eyes || st.cache->axis.dot(eye.optical_axis_world()) >= std::cos(core::deg_to_rad(1.0)));
   // MNEE of LED j: {the irradiance, the same before the relief's shadowing} (the second for the
   // pixel's shares of the LEDs, which should not hinge on one sample's shadow).
+  const bool padded = padded_at(st.padded, st.bounces);
   auto mnee = [&](std::size_t j) {
-    const Vec2 u(rng.next_double(), rng.next_double());
+    const Vec2 u = padded ? padded_point(st.padded, st.bounces, use_led + static_cast<int>(j), leds_.size())
+                          : Vec2(rng.next_double(), rng.next_double());
     // At the first diffuse vertex the pixel's samples share the LED's sampling point.
     CorneaSamplingPoint* shared = first_diffuse && use_cache ? &st.cache->cornea_sampling[j] : nullptr;
     Vec3 w_x;
@@ -583,7 +636,8 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
       for (const double e : *cached) total += e;
     if (total > 0.0) {
       constexpr double delta = 0.1;
-      const double pick = rng.next_double();
+      const double pick =
+          padded ? padded_point(st.padded, st.bounces, use_led_pick, led_count).x() : rng.next_double();
       double cumulative = 0.0;
       std::size_t j = 0;
       double p_j = 0.0;
@@ -609,13 +663,20 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   }
   // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
-  double next_beta = beta * albedo;
-  if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
-  const Vec3 local = sample_cosine_hemisphere({rng.next_double(), rng.next_double()});
-  // About the relief's normal a direction can point into the iris plane: into the relief
-  // itself (light between its folds, not followed).
-  if (relief && to_world(local, n).dot(n_plane) <= 0.0) return radiance;
-  return radiance + diffuse_bounce(hit.point, n, local, next_beta, st, true, rng);
+  const int branches = first_diffuse ? first_bounce_branches() : 1;
+  for (int b = 0; b < branches; ++b) {
+    const PathState branch = bounce_branch(st, b, branches);
+    double next_beta = beta * albedo / branches;
+    if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
+    const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
+                                 : Vec2{rng.next_double(), rng.next_double()};
+    const Vec3 local = sample_cosine_hemisphere(u_bounce);
+    // About the relief's normal a direction can point into the iris plane: into the relief
+    // itself (light between its folds, not followed).
+    if (relief && to_world(local, n).dot(n_plane) <= 0.0) continue;
+    radiance += diffuse_bounce(hit.point, n, local, next_beta, branch, true, rng);
+  }
+  return radiance;
 }
 
 double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st, core::Pcg32& rng) const {
@@ -696,7 +757,10 @@ double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st,
   // one direction uniform in the cone, traced out of the eye as a bounce; an LED it meets
   // counts nothing (counted above).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const Vec3 w = in_cone({rng.next_double(), rng.next_double()});
+  const bool padded = padded_at(st.padded, st.bounces);
+  const Vec2 u_cone = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
+                             : Vec2{rng.next_double(), rng.next_double()};
+  const Vec3 w = in_cone(u_cone);
   const double t_in = transmission_in(w);
   if (t_in == 0.0) return radiance;
   PathState next = st;
@@ -824,6 +888,7 @@ double Integrator::pixel(int x, int y) const {
       state.head = &head_now;
     }
     state.cache = &cache;
+    state.padded = {settings_.padded_sobol, set_key, pixel_index, index};
     state.shade_diffuse = s < shading;
     state.shading_weight = static_cast<double>(settings_.samples_per_pixel) / shading;
     sum += trace(ray.origin, ray.direction, 1.0, state, rng);
