@@ -33,4 +33,8 @@ shot head-mounted-wide-pupil examples/setups/head-mounted.json --set 'eye.pupil_
 shot head-mounted-narrow-pupil examples/setups/head-mounted.json --set 'eye.pupil_radius_mm=1.0'
 shot head-mounted-looking-down examples/setups/head-mounted.json --set 'eye.gaze.vertical_deg=-20' --set 'eyelids.closedness=0.2'
 shot remote-tracker-looking-aside examples/setups/remote-tracker.json --set 'eye.gaze.target_mm=[-300, 60, 600]'
+# The bright pupil: the remote tracker's LEDs moved to 12 mm beside its lens (1.1 degrees at the
+# eye), inside the fundus's blur cone.
+shot remote-tracker-bright-pupil examples/setups/remote-tracker.json \
+  --set 'leds.0.position_mm=[-44, -170, 600]' --set 'leds.1.position_mm=[-20, -170, 600]'
 echo "gallery: done ($(ls docs/gallery/*.png | wc -l) images)"
