@@ -301,6 +301,11 @@ TEST(Fundus, SceneKeysAreReadAndBadValuesRefused) {
   const std::string removed = one(R"("pupil_albedo": 0.01)");
   EXPECT_NE(removed.find("render.materials.pupil_albedo = 0.01: "), std::string::npos) << removed;
   EXPECT_NE(removed.find("fundus_reflectance"), std::string::npos) << removed;
+  // Not offered among the keys allowed here.
+  const std::string unknown = one(R"("pupil_albedoo": 0.01)");
+  EXPECT_NE(unknown.find("unknown key (allowed here: "), std::string::npos) << unknown;
+  EXPECT_EQ(unknown.find("pupil_albedo,"), std::string::npos) << unknown;
+  EXPECT_EQ(unknown.find("pupil_albedo)"), std::string::npos) << unknown;
 }
 
 }  // namespace

@@ -240,12 +240,17 @@ std::vector<const Json*> ObjectReader::array(const std::string& key) {
   return out;
 }
 
+const Json* ObjectReader::retired(const std::string& key) {
+  retired_.insert(key);
+  return object_ != nullptr && object_->contains(key) ? &(*object_)[key] : nullptr;
+}
+
 void ObjectReader::finish() {
   if (object_ == nullptr) return;
   std::string allowed;
   for (const auto& k : known_) allowed += (allowed.empty() ? "" : ", ") + k;
   for (const auto& item : object_->items()) {
-    if (!known_.contains(item.key()))
+    if (!known_.contains(item.key()) && !retired_.contains(item.key()))
       problems_.add(path_of(show_key(item.key())) + ": unknown key (allowed here: " + allowed + ")");
   }
 }

@@ -68,6 +68,9 @@ class ObjectReader {
   std::string path_of(const std::string& key) const;
   bool has(const std::string& key) const;
   const Json* get(const std::string& key);
+  /// A key that was once allowed and is now refused by the caller: its value (nullptr when
+  /// absent). It is not reported as unknown, and not listed among the allowed keys.
+  const Json* retired(const std::string& key);
 
   double number(const std::string& key, double fallback, const Range& range);
   std::optional<double> optional_number(const std::string& key, const Range& range);
@@ -97,6 +100,7 @@ class ObjectReader {
   std::string path_;
   Problems& problems_;
   mutable std::set<std::string> known_;  // has() counts too: every key the reader knows
+  std::set<std::string> retired_;        // keys refused by name, not listed as allowed
 };
 
 }  // namespace eyeray::scene

@@ -87,7 +87,7 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, d
   }
   // The pupil is the eye's optics and fundus (docs/rendering.md, "The pupil"); the paint
   // disc's albedo of before is refused rather than ignored or added.
-  if (const Json* old = m.get("pupil_albedo"))
+  if (const Json* old = m.retired("pupil_albedo"))
     m.problems().add(m.path_of("pupil_albedo") + " = " + show(*old) +
                      ": removed: the pupil is the eye's optics and fundus now; set " + m.path_of("fundus_reflectance") +
                      " (0.12), accommodation_dioptres and fundus_blur_deg instead (a bright pupil needs an LED near "
