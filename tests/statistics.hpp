@@ -1,9 +1,13 @@
 // Statistical helpers shared by the tests: the chi-square goodness-of-fit p-value (Pearson,
 // bins with expected counts below 5 pooled) through the regularised upper incomplete gamma
-// function.
+// function; the one-sample Kolmogorov-Smirnov test (Numerical Recipes 14.3), also for
+// distributions with atoms (the statistic taken on both sides of every jump, which keeps
+// the continuous p-value conservative).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 namespace eyeray::test_statistics {
@@ -62,6 +66,42 @@ inline double chi_square_p(const std::vector<double>& observed, const std::vecto
     return 0.0;  // samples where the density is zero
   }
   return gamma_q(0.5 * dof, 0.5 * chi2);
+}
+
+/// The Kolmogorov distribution's tail Q_KS(lambda) = 2 sum (-1)^(j-1) exp(-2 j^2 lambda^2).
+inline double kolmogorov_q(double lambda) {
+  if (lambda < 0.2) return 1.0;
+  double sum = 0.0, sign = 1.0;
+  for (int j = 1; j <= 100; ++j) {
+    const double term = sign * std::exp(-2.0 * j * j * lambda * lambda);
+    sum += term;
+    if (std::abs(term) < 1e-12 * std::abs(sum)) break;
+    sign = -sign;
+  }
+  return std::clamp(2.0 * sum, 0.0, 1.0);
+}
+
+/// The one-sample KS p-value of `samples` against the distribution function `cdf` (right-
+/// continuous, P(X <= x)) and its left limit `cdf_below` (P(X < x); the same function for a
+/// continuous distribution). D is the largest gap between the empirical and the model
+/// distribution on either side of every sample value; p by Stephens' approximation.
+inline double ks_p(std::vector<double> samples, const std::function<double(double)>& cdf,
+                   const std::function<double(double)>& cdf_below) {
+  std::sort(samples.begin(), samples.end());
+  const double n = static_cast<double>(samples.size());
+  double d = 0.0;
+  for (std::size_t i = 0; i < samples.size();) {
+    std::size_t j = i;
+    while (j < samples.size() && samples[j] == samples[i]) ++j;  // ties: one jump
+    d = std::max({d, std::abs(j / n - cdf(samples[i])), std::abs(i / n - cdf_below(samples[i]))});
+    i = j;
+  }
+  const double root_n = std::sqrt(n);
+  return kolmogorov_q((root_n + 0.12 + 0.11 / root_n) * d);
+}
+
+inline double ks_p(const std::vector<double>& samples, const std::function<double(double)>& cdf) {
+  return ks_p(samples, cdf, cdf);
 }
 
 }  // namespace eyeray::test_statistics

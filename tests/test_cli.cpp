@@ -745,8 +745,8 @@ TEST(CliTruth, SecondEyeIsWrittenWithItsOwnSection) {
   EXPECT_NEAR(second["eye"]["position_mm"][1].get<double>(), 0.0, 1e-9);
   EXPECT_NEAR(second["eye"]["position_mm"][2].get<double>(), -31.0 * std::sin(a), 1e-9);
   EXPECT_NEAR(t["eye"]["position_mm"][0].get<double>(), -31.0 * std::cos(a), 1e-9);
-  EXPECT_EQ(t["eyelids"]["eyelash_count"], 155);
-  EXPECT_EQ(second["eyelids"]["eyelash_count"], 155);
+  EXPECT_EQ(t["eyelids"]["eyelash_count"], 185);  // 110 + 75 by default
+  EXPECT_EQ(second["eyelids"]["eyelash_count"], 185);
   EXPECT_EQ(second["pupil"]["contour"].size(), 64u);
   EXPECT_EQ(second["glints"].size(), 2u);
   for (const char* key : {"points", "axes", "iris", "limbus"}) EXPECT_TRUE(second.contains(key)) << key;

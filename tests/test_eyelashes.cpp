@@ -105,7 +105,7 @@ TEST(Eyelashes, SameSeedSameLashesOtherSeedOtherLashes) {
     return scene::build_scene(d).face.hairs;
   };
   const auto a = with_seed(7), b = with_seed(7), c = with_seed(8);
-  ASSERT_EQ(a.size(), 155u);  // 110 upper + 45 lower by default
+  ASSERT_EQ(a.size(), 185u);  // 110 upper + 75 lower by default
   ASSERT_EQ(c.size(), a.size());
   int differing = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -211,8 +211,21 @@ TEST(Eyelashes, BadLashParametersAreRefused) {
   EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"lower": {"length_mm": 30}}}})"),
             std::vector<std::string>{"eyelids.eyelashes.lower.length_mm = 30: must be in [0.5, 20.0]"});
   EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"curl": 3}}})"),
-            std::vector<std::string>{"eyelids.eyelashes.curl: unknown key (allowed here: angle_spread_deg, curl_spread, fan_deg, "
-                                     "length_spread, lower, segments, thickness_spread, tip_fraction, upper)"});
+            std::vector<std::string>{"eyelids.eyelashes.curl: unknown key (allowed here: angle_spread_deg, curl_onset, curl_spread, fan_deg, "
+                                     "length_spread, lower, mascara, middle_density, segments, thickness_spread, "
+                                     "tip_fraction, upper)"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"upper": {"rows": 0}}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.upper.rows = 0: must be an integer in [1, 4]"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"lower": {"clumping": 1.5}}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.lower.clumping = 1.5: must be in [0.0, 1.0]"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"upper": {"clump_size": 0.5}}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.upper.clump_size = 0.5: must be in [1.0, 12.0]"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"curl_onset": 0.5}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.curl_onset = 0.5: must be in [1.0, 4.0]"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"middle_density": 1}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.middle_density = 1: must be in [0.0, 0.9]"});
+  EXPECT_EQ(messages(R"({"eyelids": {"eyelashes": {"mascara": 1}}})"),
+            std::vector<std::string>{"eyelids.eyelashes.mascara = 1: must be true or false"});
   // No lashes at all: both counts 0.
   const auto s = make(scene_json("[0, 5, 70]", R"(, "eyelashes": {"upper": {"count": 0}, "lower": {"count": 0}})"));
   EXPECT_TRUE(s.face.hairs.empty());
@@ -231,7 +244,7 @@ TEST(Eyelashes, LashesIntoTheEyeOrStubbyLashesAreRefused) {
   };
   EXPECT_NE(message(R"({"upper": {"root_angle_deg": 80, "curl_deg": -90}})").find("a lash reaches into the eye"),
             std::string::npos);
-  EXPECT_NE(message(R"({"upper": {"length_mm": 0.5, "root_radius_mm": 0.2}, "tip_fraction": 0.05, "segments": 6})")
+  EXPECT_NE(message(R"({"upper": {"length_mm": 0.5, "root_radius_mm": 0.2}, "tip_fraction": 0.05, "length_spread": 0.5})")
                 .find("a lash is shorter than its taper"),
             std::string::npos);
   EXPECT_EQ(message("{}"), "");

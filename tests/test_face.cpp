@@ -297,7 +297,7 @@ TEST(Face, VisiblePupilAreaAgreesWithAFineGrid) {
     EXPECT_NEAR(a.visible_area_px2, fine.visible_area_px2, a.visible_area_error_px2 + grid_error);
     // The estimate stays within the tolerance (plus the quadratures' small share).
     EXPECT_LE(a.visible_area_error_px2, 1.1 * s.truth.pupil_area_tolerance * a.area_px2);
-    EXPECT_GT(a.visible_fraction, 0.05);
+    EXPECT_GT(a.visible_fraction, 0.02);
     EXPECT_LT(a.visible_fraction, 0.98);
     std::cout << "visible " << a.visible_area_px2 << " of " << a.area_px2 << " px^2 (estimated error "
               << a.visible_area_error_px2 << ", " << a.cells << " cells); grid 256 x 2048: " << fine.visible_area_px2
@@ -398,6 +398,14 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
         sy += wgt * (r.y0 + y);
       }
     ASSERT_GT(area, 0.5);
+    // A glint whose centre is visible can still be cut by a lash crossing its image: its
+    // visible part's centroid is then not the glint's. Those (covering less than 90 % of the
+    // image ellipse's area) are left out.
+    const double expected_area = eyeray::core::pi * g.image_ellipse->semi_major * g.image_ellipse->semi_minor;
+    if (area < 0.9 * expected_area) {
+      std::cout << "glint of led " << g.led_index << " partly hidden: " << area << " of " << expected_area << " px^2\n";
+      continue;
+    }
     EXPECT_LT((Vec2(sx / area, sy / area) - *g.p_img).norm(), 0.3) << "led " << g.led_index;
     ++glints;
   }

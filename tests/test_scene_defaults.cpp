@@ -249,6 +249,7 @@ const std::map<std::string, Value>& values() {
       {"eyelids.lower_gaze_gain", [](const D& d) { return Json(d.eyelids->lower_gaze_gain); }},
       {"eyelids.gap_mm", [](const D& d) { return Json(d.eyelids->gap_mm); }},
       {"eyelids.thickness_mm", [](const D& d) { return Json(d.eyelids->thickness_mm); }},
+      {"eyelids.margin_bulge_mm", [](const D& d) { return Json(d.eyelids->margin_bulge_mm); }},
       {"eyelids.extent_deg", [](const D& d) { return Json(d.eyelids->extent_deg); }},
       // eyelids.tear_meniscus
       {"eyelids.tear_meniscus.enabled", [](const D& d) { return Json(d.eyelids->tear_meniscus); }},
@@ -270,6 +271,15 @@ const std::map<std::string, Value>& values() {
       {"eyelids.eyelashes.tip_fraction", [](const D& d) { return Json(d.eyelashes->tip_fraction); }},
       {"eyelids.eyelashes.angle_spread_deg", [](const D& d) { return Json(d.eyelashes->angle_spread_deg); }},
       {"eyelids.eyelashes.fan_deg", [](const D& d) { return Json(d.eyelashes->fan_deg); }},
+      {"eyelids.eyelashes.upper.rows", [](const D& d) { return Json(d.eyelashes->upper.rows); }},
+      {"eyelids.eyelashes.lower.rows", [](const D& d) { return Json(d.eyelashes->lower.rows); }},
+      {"eyelids.eyelashes.upper.clump_size", [](const D& d) { return Json(d.eyelashes->upper.clump_size); }},
+      {"eyelids.eyelashes.lower.clump_size", [](const D& d) { return Json(d.eyelashes->lower.clump_size); }},
+      {"eyelids.eyelashes.upper.clumping", [](const D& d) { return Json(d.eyelashes->upper.clumping); }},
+      {"eyelids.eyelashes.lower.clumping", [](const D& d) { return Json(d.eyelashes->lower.clumping); }},
+      {"eyelids.eyelashes.curl_onset", [](const D& d) { return Json(d.eyelashes->curl_onset); }},
+      {"eyelids.eyelashes.middle_density", [](const D& d) { return Json(d.eyelashes->middle_density); }},
+      {"eyelids.eyelashes.mascara", [](const D& d) { return Json(d.eyelashes->mascara); }},
       {"eyelids.eyelashes.segments", [](const D& d) { return Json(d.eyelashes->segments); }},
       // face (docs/face.md)
       {"face.base_depth_mm", [](const D& d) { return Json(d.face->base_depth_mm); }},

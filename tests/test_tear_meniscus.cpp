@@ -47,7 +47,7 @@ double elevation_of(const Eye& eye, const Vec3& p) {
   return std::asin(d.y());
 }
 
-// The free surface's definition, checked from outside: E on the eye, (t/2 + h) / rho_m beyond
+// The free surface's definition, checked from outside: E on the eye, (bulge + h) / rho_m beyond
 // the margin's elevation, h = height (1 - s^2); the arc tangent to the eye at E; every point
 // at the arc's radius from C; M on the margin tube; the normal perpendicular to both partial
 // derivatives (and agreeing with a coarser independent difference); concave (the chord's
@@ -86,7 +86,7 @@ TEST(TearMeniscus, FreeSurfaceFollowsItsDefinition) {
           const double theta_m = lids.margin_elevation(lid, phi);
           const double rho_m = lids.eye_extent_mm(lids.direction_world(phi, theta_m)) + p.gap_mm;
           const double into = lid == Lid::upper ? -1.0 : 1.0;
-          EXPECT_NEAR(elevation_of(eye, E), theta_m + into * (0.5 * p.thickness_mm + prof.height_mm) / rho_m, 1e-9);
+          EXPECT_NEAR(elevation_of(eye, E), theta_m + into * (p.margin_bulge_mm + prof.height_mm) / rho_m, 1e-9);
           // The eye's outward normal at E, from its own sphere.
           const Vec3 n_eye = cornea ? Vec3((E - eye.cornea_centre_world()).normalized())
                                     : Vec3((E - eye.eyeball_centre_world()).normalized());
@@ -137,6 +137,37 @@ TEST(TearMeniscus, FreeSurfaceFollowsItsDefinition) {
 // positive volume, all triangles tear_meniscus, unit normals; its vertices clear of the eye
 // (ray-cast radius), its free surface outside the lid's mesh; its cross-section largest at the middle and
 // shrinking towards the canthi (the height 1 - s^2).
+// The fillet's contact on the margin's half ellipse: for a round margin (b = a) against the
+// circle's closed form (|C - O| = rho + a: rho = ((a + h)^2 + (g + a)^2 - a^2) / (2 (g + 2a)),
+// the contact on the line of centres); for flatter margins, the circle of centre (b + h, rho)
+// is tangent to the ellipse: the least distance from its centre to 200 000 points of the
+// ellipse is its radius, reached at the returned psi.
+TEST(TearMeniscus, FilletMeetsTheMarginTangentially) {
+  for (const double h : {0.05, 0.215, 0.35, 0.6})
+    for (const double g : {0.05, 0.3, 1.0}) {
+      const double a = 0.9;
+      const double rho = ((a + h) * (a + h) + (g + a) * (g + a) - a * a) / (2.0 * (g + 2.0 * a));
+      const double psi = std::atan2((a + h) / (rho + a), (rho - g - a) / (rho + a));
+      EXPECT_NEAR(eyeray::model::meniscus_fillet_psi(a, a, g, h), psi, 1e-12) << h << " " << g;
+      for (const double b : {0.05, 0.2, 0.4, 0.9}) {
+        const double psi_m = eyeray::model::meniscus_fillet_psi(a, b, g, h);
+        auto point = [&](double q) { return Eigen::Vector2d(b * std::sin(q), g + a * (1.0 + std::cos(q))); };
+        const Eigen::Vector2d n = Eigen::Vector2d(a * std::sin(psi_m), b * std::cos(psi_m)).normalized();
+        const double r = (g + a * (1.0 + std::cos(psi_m))) / (1.0 - n.y());
+        const Eigen::Vector2d centre(b + h, r);
+        EXPECT_NEAR((centre - point(psi_m) - r * n).norm(), 0.0, 1e-9) << b << " " << h << " " << g;
+        double least = 1e30, at = 0.0;
+        for (int k = 0; k <= 200000; ++k) {
+          const double q = pi * k / 200000;
+          const double dist = (centre - point(q)).norm();
+          if (dist < least) least = dist, at = q;
+        }
+        EXPECT_NEAR(least, r, 1e-9 + 1e-9 * r) << b << " " << h << " " << g;
+        EXPECT_NEAR(at, psi_m, 2e-4) << b << " " << h << " " << g;
+      }
+    }
+}
+
 TEST(TearMeniscus, MeshIsClosedOrientedAndTapers) {
   const Eye eye = Eye::build({});
   const Eyelids lids({}, eye);

@@ -66,17 +66,18 @@ Vec3 Eyelids::margin_point_world(Lid lid, double phi) const {
 
 Eyelids::MarginPoint Eyelids::margin_tube(Lid lid, double phi, double psi) const {
   const double bulge = lid == Lid::upper ? -1.0 : 1.0;
-  const double t = params_.thickness_mm;
+  const double a = 0.5 * params_.thickness_mm, b = params_.margin_bulge_mm;
   const double theta_m = margin_elevation(lid, phi);
   const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + params_.gap_mm;
-  const double theta = theta_m + bulge * 0.5 * t * std::sin(psi) / rho_m;
+  const double theta = theta_m + bulge * b * std::sin(psi) / rho_m;
   const Vec3 d = direction_world(phi, theta);
   MarginPoint m;
-  m.point = eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm + 0.5 * t * (1.0 + std::cos(psi))) * d;
+  m.point = eye_->eyeball_centre_world() + (eye_extent_mm(d) + params_.gap_mm + a * (1.0 + std::cos(psi))) * d;
   m.radial = d;
   m.up = eye_->rotation_world_from_head() *
          Vec3(-std::sin(phi) * std::sin(theta), std::cos(theta), -std::cos(phi) * std::sin(theta));
-  m.normal = (std::cos(psi) * m.radial + bulge * std::sin(psi) * m.up).normalized();
+  // The half ellipse (b sin psi, a cos psi) has the outward normal along (a sin psi, b cos psi).
+  m.normal = (b * std::cos(psi) * m.radial + bulge * a * std::sin(psi) * m.up).normalized();
   return m;
 }
 
@@ -104,14 +105,14 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
       const double theta = far + (theta_m - far) * j / (rows - 1);
       ring.push_back(at(theta, t));
     }
-    // The rounded margin: a half circle of diameter t from the outer to the inner surface,
-    // bulging along the elevation away from the lid, laid on the eye's own extent in each of
-    // its directions so that it clears the eye like the surfaces (over the cornea's bulge
-    // too): radial offset t/2 (1 + cos psi) above the inner surface, t/2 sin psi along it.
+    // The margin: a half ellipse from the outer to the inner surface, bulging along the
+    // elevation away from the lid, laid on the eye's own extent in each of its directions so
+    // that it clears the eye like the surfaces (over the cornea's bulge too): radial offset
+    // t/2 (1 + cos psi) above the inner surface, margin_bulge sin psi along it.
     const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + params_.gap_mm;
     for (int k = 1; k < tube; ++k) {
       const double psi = core::pi * k / tube;  // 0: outer, pi: inner
-      const double theta = theta_m + bulge * 0.5 * t * std::sin(psi) / rho_m;
+      const double theta = theta_m + bulge * params_.margin_bulge_mm * std::sin(psi) / rho_m;
       ring.push_back(at(theta, 0.5 * t * (1.0 + std::cos(psi))));
     }
     for (int j = rows - 1; j >= 0; --j) {  // inner, margin -> far
@@ -177,10 +178,10 @@ TriangleMesh Eyelids::mesh(Lid lid, int columns, int rows) const {
 // ---- The tear meniscus (see eyelids.hpp and docs/eyelids.md#tear-meniscus) ----
 
 double Eyelids::clear_aperture_mm(double phi) const {
-  // Between the two margins' inner points, as an arc on the lid shell, less the two tubes'
-  // bulges into the fissure.
+  // Between the two margins' inner points, as an arc on the lid shell, less the two
+  // margins' bulges into the fissure.
   const double gap_rad = margin_elevation(Lid::upper, phi) - margin_elevation(Lid::lower, phi);
-  return gap_rad * reference_radius_mm_ - params_.thickness_mm;
+  return gap_rad * reference_radius_mm_ - 2.0 * params_.margin_bulge_mm;
 }
 
 double Eyelids::meniscus_s_end(Lid, double sign) const {
@@ -216,21 +217,39 @@ std::array<double, 2> Eyelids::meniscus_phi_range(Lid lid) const {
   return {phi(s0), phi(s1)};
 }
 
+double meniscus_fillet_psi(double a, double b, double g, double h) {
+  // In the column plane, x along the eye from the margin's inner point into the fissure and
+  // y up from the eye (locally a line): the margin is P(psi) = (b sin psi, g + a (1 + cos psi))
+  // with the outward unit normal N(psi) along (a sin psi, b cos psi). The flat fillet is the
+  // circle tangent to the eye's line at E = (b + h, 0), centre C = (b + h, rho), externally
+  // tangent to the margin: C = P(psi) + rho N(psi). Its y component gives rho(psi) = (g + a
+  // (1 + cos psi)) / (1 - N_y); the x component F(psi) = b sin psi + rho N_x - (b + h) falls
+  // from +infinity as psi -> 0 (rho grows without bound) to -(b + h) as psi -> pi, and is
+  // found by bisection. For b = a (a round margin) this is the circle's closed form.
+  auto f = [&](double psi) {
+    const double nx = a * std::sin(psi), ny = b * std::cos(psi), len = std::hypot(nx, ny);
+    const double rho = (g + a * (1.0 + std::cos(psi))) / (1.0 - ny / len);
+    return b * std::sin(psi) + rho * nx / len - (b + h);
+  };
+  double lo = 1e-9, hi = core::pi;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (f(mid) > 0.0 ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 Eyelids::MeniscusProfile Eyelids::meniscus_profile(Lid lid, double phi) const {
   const double bulge = lid == Lid::upper ? -1.0 : 1.0;
-  const double a = 0.5 * params_.thickness_mm, g = params_.gap_mm;
+  const double a = 0.5 * params_.thickness_mm, b = params_.margin_bulge_mm, g = params_.gap_mm;
   const double s = std::clamp(s_of(phi), -1.0, 1.0);
   MeniscusProfile p;
   p.height_mm = params_.tear_meniscus_height_mm * (1.0 - s * s);
   const double h = p.height_mm;
-  // psi_M of the flat fillet: a circle tangent to the eye's line at E = (a + h, 0) (centre
-  // (a + h, rho)) and externally tangent to the tube's circle (centre (0, g + a), radius a):
-  // (a + h)^2 + (rho - g - a)^2 = (rho + a)^2; the contact lies on the line of centres.
-  const double rho = ((a + h) * (a + h) + (g + a) * (g + a) - a * a) / (2.0 * (g + 2.0 * a));
-  p.psi_lid = std::atan2((a + h) / (rho + a), (rho - g - a) / (rho + a));
+  p.psi_lid = meniscus_fillet_psi(a, b, g, h);
   const double theta_m = margin_elevation(lid, phi);
   const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + g;
-  const double theta_e = theta_m + bulge * (a + h) / rho_m;
+  const double theta_e = theta_m + bulge * (b + h) / rho_m;
   const Vec3 c = eye_->eyeball_centre_world();
   const Vec3 d = direction_world(phi, theta_e);
   const double r_e = eye_extent_mm(d);
@@ -323,9 +342,8 @@ TriangleMesh Eyelids::meniscus_mesh(Lid lid, int columns, int arc_segments) cons
     // (excluded), 5 um off the eye.
     const double theta_m = margin_elevation(lid, phi);
     const double bulge = lid == Lid::upper ? -1.0 : 1.0;
-    const double a = 0.5 * params_.thickness_mm;
     const double rho_m = eye_extent_mm(direction_world(phi, theta_m)) + params_.gap_mm;
-    const double span = (a + p.height_mm) / rho_m;  // theta_E - theta_m, in the bulge's sense
+    const double span = (params_.margin_bulge_mm + p.height_mm) / rho_m;  // theta_E - theta_m, in the bulge's sense
     for (int l = 0; l < eye_segments; ++l) {
       const double theta = theta_m + bulge * span * l / eye_segments;
       const Vec3 d = direction_world(phi, theta);

@@ -38,7 +38,13 @@ struct EyelidParameters {
   double upper_gaze_gain = 0.8;      ///< upper margin moves this fraction of vertical gaze
   double lower_gaze_gain = 0.3;
   double gap_mm = 0.3;               ///< between the eye's surface and the lid's inner surface
-  double thickness_mm = 1.8;         ///< lid thickness at the margin (rounded edge)
+  double thickness_mm = 1.8;         ///< lid thickness at the margin
+  /// How far the margin bulges into the fissure beyond the lid's inner surface: its profile
+  /// is a half ellipse with semi-axes thickness/2 (across the lid) and this (along the eye).
+  /// thickness/2 is a round margin; real margins are a flat strip between a rounded anterior
+  /// and a sharp posterior edge, so the default is flatter (by appearance; the margin's
+  /// shape was not found measured, nir-optics.md §7).
+  double margin_bulge_mm = 0.4;
   double extent_deg = 75.0;          ///< lids reach this far from the forward direction
   /// The tear meniscus along each margin (see Eyelids::meniscus_profile): its height on the
   /// eye beyond the margin's edge at the fissure's middle; mean of the literature's
@@ -49,6 +55,13 @@ struct EyelidParameters {
 };
 
 enum class Lid { upper, lower };
+
+/// The margin's parameter psi (0 at the outer skin, pi at the inner surface) where the tear
+/// meniscus's flat fillet meets it: the circle tangent to the eye (taken as a line) at the
+/// distance b + h from the margin's inner point and externally tangent to the margin's half
+/// ellipse of semi-axes a (across the lid) and b (along the eye), whose inner surface lies g
+/// off the eye (docs/eyelids.md#tear-meniscus).
+double meniscus_fillet_psi(double a, double b, double g, double h);
 
 class Eyelids {
  public:

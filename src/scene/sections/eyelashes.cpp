@@ -11,6 +11,9 @@ void parse_eyelash_row(ObjectReader r, model::EyelashRow& row, double max_length
   row.curl_deg = r.number("curl_deg", row.curl_deg, {-90.0, 180.0});
   row.root_angle_deg = r.number("root_angle_deg", row.root_angle_deg, {-60.0, 80.0});
   row.root_radius_mm = r.number("root_radius_mm", row.root_radius_mm, {0.005, 0.2});
+  row.rows = r.integer("rows", row.rows, 1, 4);
+  row.clump_size = r.number("clump_size", row.clump_size, {1.0, 12.0});
+  row.clumping = r.number("clumping", row.clumping, {0.0, 1.0});
   r.finish();
 }
 }  // namespace
@@ -25,6 +28,9 @@ model::EyelashParameters parse_eyelashes(ObjectReader r) {
   p.curl_spread = r.number("curl_spread", p.curl_spread, {0.0, 1.0});
   p.angle_spread_deg = r.number("angle_spread_deg", p.angle_spread_deg, {0.0, 30.0});
   p.fan_deg = r.number("fan_deg", p.fan_deg, {0.0, 60.0});
+  p.curl_onset = r.number("curl_onset", p.curl_onset, {1.0, 4.0});
+  p.middle_density = r.number("middle_density", p.middle_density, {0.0, 0.9});
+  p.mascara = r.boolean("mascara", p.mascara);
   p.segments = r.integer("segments", p.segments, 1, 32);
   r.finish();
   return p;

@@ -29,6 +29,9 @@ model::EyelidParameters parse_eyelids(ObjectReader r, const model::EyeParameters
   p.upper_gaze_gain = r.number("upper_gaze_gain", p.upper_gaze_gain, {0.0, 1.5});
   p.lower_gaze_gain = r.number("lower_gaze_gain", p.lower_gaze_gain, {0.0, 1.5});
   p.thickness_mm = r.number("thickness_mm", p.thickness_mm, {0.2, 5.0});
+  // The margin's bulge: from a flat strip (0.05 mm) to a round margin (half the thickness).
+  p.margin_bulge_mm = r.number("margin_bulge_mm", std::min(p.margin_bulge_mm, 0.5 * p.thickness_mm),
+                               {0.05, 0.5 * p.thickness_mm});
   p.extent_deg = r.number("extent_deg", p.extent_deg, {30.0, 89.0});
   {
     // The tear meniscus (docs/eyelids.md#tear-meniscus): its height from 0.05 mm (below the
