@@ -26,7 +26,8 @@
 // Usage: build/bench/eyeray_bench_noise [--benchmark_filter=REGEX]; every figure is a counter
 // (and a table on stderr). EYERAY_NOISE_SPP / EYERAY_NOISE_SHADING override the scene's
 // samples_per_pixel / shading_samples_per_pixel, EYERAY_NOISE_BRANCHES the first bounce's
-// branches (render.first_bounce_branches); for diagnosis, EYERAY_NOISE_BOUNCES the
+// branches (render.first_bounce_branches), EYERAY_NOISE_LIGHT_BRANCHES its light branches
+// (render.first_bounce_light_branches); for diagnosis, EYERAY_NOISE_BOUNCES the
 // max_bounces, and EYERAY_NOISE_SMOOTH_SKIN (any value) turns the skin's pores and lines off.
 // Deterministic (fixed seeds), so valid on a loaded machine; only the times vary.
 #include <benchmark/benchmark.h>
@@ -88,6 +89,7 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   if (const char* v = std::getenv("EYERAY_NOISE_SHADING")) s.render.shading_samples_per_pixel = std::atoi(v);
   // Diagnostics: which part of the light the noise is in.
   if (const char* v = std::getenv("EYERAY_NOISE_BRANCHES")) s.render.first_bounce_branches = std::atoi(v);
+  if (const char* v = std::getenv("EYERAY_NOISE_LIGHT_BRANCHES")) s.render.first_bounce_light_branches = std::atoi(v);
   if (const char* v = std::getenv("EYERAY_NOISE_BOUNCES")) s.render.max_bounces = std::atoi(v);
   if (std::getenv("EYERAY_NOISE_SMOOTH_SKIN")) s.materials.skin_detail.pore_depth_mm = s.materials.skin_detail.line_depth_mm = 0.0;
   const eyeray::pipeline::SceneRenderer renderer(d, s);

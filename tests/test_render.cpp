@@ -8,7 +8,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <iostream>
 #include <opencv2/imgproc.hpp>
@@ -19,6 +21,7 @@
 
 #include "eyeray/io/png.hpp"
 #include "eyeray/pipeline/scene_renderer.hpp"
+#include "eyeray/render/coverage.hpp"
 #include "eyeray/render/integrator.hpp"
 #include "eyeray/render/sampling.hpp"
 #include "eyeray/render/subsurface.hpp"
@@ -204,12 +207,16 @@ TEST(Render, GlintCentroidsMatchTheAnalyticGlints) {
 
 // A white furnace: with a uniform environment of radiance 1 and no LEDs, a sclera point whose
 // hemisphere sees only the environment reflects F(cos_i) + albedo (1 - F(cos_i)): exactly 1
-// for a white sclera. The camera looks at the side of the eye, far from the cornea.
+// for a white sclera. The camera looks at the side of the eye, far from the cornea. With one
+// bounce direction and with 4 light branches of it (render.first_bounce_light_branches, each
+// weighted 1 / 4).
 TEST(Render, ScleraWhiteFurnace) {
+  for (const int light_branches : {1, 4})
   for (const double albedo : {1.0, 0.5}) {
     const auto s = make_scene(R"({"camera": {"position_mm": [60, 0, 0], "look_at_mm": [0, 0, 0],
         "resolution_px": [64, 64], "fx_px": 800},
-      "render": {"samples_per_pixel": 256, "shading_samples_per_pixel": 0, "background_radiance": 1.0, "materials": {"sclera_albedo": )" +
+      "render": {"samples_per_pixel": 256, "shading_samples_per_pixel": 0, "background_radiance": 1.0,
+                 "first_bounce_light_branches": )" + std::to_string(light_branches) + R"(, "materials": {"sclera_albedo": )" +
                               std::to_string(albedo) + "}}}");
     const Rendered r = render_region(s, 24, 24, 16, 16);
     const render::CoatedDiffuse sclera(albedo, s.materials.tear_film_index);
@@ -230,7 +237,7 @@ TEST(Render, ScleraWhiteFurnace) {
     // The per-pixel errors are independent Monte Carlo errors of zero mean (cos_i varies by
     // ~1e-4 across a pixel): their mean must be within 4 standard errors of 0, and small.
     const double mean = sum / count, sd = std::sqrt(sum2 / count - mean * mean);
-    std::cout << "albedo " << albedo << ": mean error " << mean << ", pixel sd " << sd << "\n";
+    std::cout << light_branches << " light branches, albedo " << albedo << ": mean error " << mean << ", pixel sd " << sd << "\n";
     EXPECT_LT(std::abs(mean), 4.0 * sd / std::sqrt(count) + 1e-4);
     EXPECT_LT(sd, 0.02);
   }
@@ -955,6 +962,87 @@ TEST(Render, PaddedSobolIsUnbiasedAndLessNoisy) {
     std::cout << "  4 branches: difference " << mean_b << " +- " << se_b << "\n";
     EXPECT_LT(std::abs(mean_b), 4.0 * se_b + 1e-9) << c.transpose();
   }
+}
+
+// Light branches of the first bounce (render.first_bounce_light_branches, L): L bounce
+// directions gather the light at their next diffuse vertex and one goes on, its continuation
+// weighted L. Unbiased: against one branch (L = 1), the mean over a region's pixels of the
+// difference of the two estimates is within 4 standard errors of 0 (pixels independent:
+// their own seeds' streams and scrambles), on the skin, the sclera and the iris of a face
+// with two LEDs and a bright graded environment (the indirect light a large share: a
+// continuation weighted 1 instead of L, i.e. losing (L - 1) / L of the light beyond the
+// second vertex, fails this by many standard errors). The same for 2 full branches of 2 light
+// branches each. Less noisy: the per-pixel variance (two seeds, E (a - b)^2 / 2) on skin and
+// sclera falls below 0.6 of one branch's. And bit-identical on one and two threads.
+TEST(Render, FirstBounceLightBranchesAreUnbiasedAndLessNoisy) {
+  auto s = make_scene(R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10], "resolution_px": [160, 120],
+        "focal_length_mm": 0.7, "pixel_pitch_um": 3, "f_number": 1.4},
+      "leds": [{"position_mm": [-14, 10, 36], "radius_mm": 0.5}, {"position_mm": [16, 8, 36], "radius_mm": 0.5}],
+      "eyelids": {"closedness": 0.2}, "face": {},
+      "render": {"samples_per_pixel": 16, "shading_samples_per_pixel": 16, "max_bounces": 4,
+                 "environment": {"zenith_radiance": 0.003, "nadir_radiance": 0.001}}})");
+  const render::RayTracer tracer(s.eye, s.leds, s.face);
+  const double n_eye = s.eye.geometry().cornea_refractive_index;
+  const render::CoverageImage coverage = render::render_coverage(s.camera, tracer, n_eye, {}, 2);
+  const auto& in = s.camera.intrinsics();
+  // One branch seeds 0, 1; four light branches seeds 2, 3; two by two seed 4.
+  std::vector<std::unique_ptr<render::Integrator>> integrators;
+  for (int k = 0; k < 5; ++k) {
+    render::RenderSettings settings = s.render;
+    settings.first_bounce_light_branches = k < 2 ? 1 : k < 4 ? 4 : 2;
+    settings.first_bounce_branches = k == 4 ? 2 : 1;
+    settings.seed = static_cast<std::uint64_t>(k);
+    integrators.push_back(std::make_unique<render::Integrator>(s.camera, s.eye, s.leds, tracer, s.materials, settings));
+  }
+  for (const render::Label label : {render::Label::skin, render::Label::sclera, render::Label::iris}) {
+    // The region's pixels wholly of the label, every third one (at most 400).
+    std::vector<std::pair<int, int>> pixels;
+    for (int y = 0; y < in.height_px; ++y)
+      for (int x = 0; x < in.width_px; ++x)
+        if (coverage.at(label, x, y) == 1.0f && coverage.glint[static_cast<std::size_t>(y) * in.width_px + x] == 0.0f &&
+            (x + y) % 3 == 0)
+          pixels.emplace_back(x, y);
+    if (pixels.size() > 400) pixels.resize(400);
+    ASSERT_GT(pixels.size(), 40u) << render::label_name(label);
+    std::vector<std::array<double, 5>> v(pixels.size());
+    tbb::parallel_for(std::size_t(0), pixels.size(), [&](std::size_t i) {
+      for (int k = 0; k < 5; ++k) v[i][k] = integrators[k]->pixel(pixels[i].first, pixels[i].second);
+    });
+    double mean_one = 0.0, var_one = 0.0, var_light = 0.0;
+    double sum4 = 0.0, sum4_2 = 0.0, sum22 = 0.0, sum22_2 = 0.0;
+    for (const auto& p : v) {
+      const double one = 0.5 * (p[0] + p[1]);
+      const double d4 = 0.5 * (p[2] + p[3]) - one, d22 = p[4] - one;
+      sum4 += d4, sum4_2 += d4 * d4, sum22 += d22, sum22_2 += d22 * d22;
+      mean_one += one;
+      var_one += 0.5 * (p[0] - p[1]) * (p[0] - p[1]);
+      var_light += 0.5 * (p[2] - p[3]) * (p[2] - p[3]);
+    }
+    const double n = static_cast<double>(v.size());
+    mean_one /= n;
+    const double m4 = sum4 / n, se4 = std::sqrt(std::max(0.0, sum4_2 / n - m4 * m4) / n);
+    const double m22 = sum22 / n, se22 = std::sqrt(std::max(0.0, sum22_2 / n - m22 * m22) / n);
+    std::cout << render::label_name(label) << " (" << v.size() << " px): one branch " << mean_one
+              << "; 4 light branches differ by " << m4 << " +- " << se4 << ", 2 x 2 by " << m22 << " +- " << se22
+              << "; variance ratio 4 light / 1 " << var_light / var_one << "\n";
+    ASSERT_GT(mean_one, 0.0);
+    EXPECT_LT(std::abs(m4), 4.0 * se4 + 1e-12) << render::label_name(label);
+    EXPECT_LT(std::abs(m22), 4.0 * se22 + 1e-12) << render::label_name(label);
+    if (label != render::Label::iris) EXPECT_LT(var_light, 0.6 * var_one) << render::label_name(label);
+  }
+  // Bit-identical on one and two threads (a face crop, four light branches).
+  auto crop = [&](int threads) {
+    std::vector<float> image(40 * 30);
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+      tbb::parallel_for(0, 30, [&](int j) {
+        for (int i = 0; i < 40; ++i) image[static_cast<std::size_t>(j) * 40 + i] = static_cast<float>(integrators[2]->pixel(60 + i, 45 + j));
+      });
+    });
+    return image;
+  };
+  const auto one = crop(1), two = crop(2);
+  EXPECT_EQ(0, std::memcmp(one.data(), two.data(), one.size() * sizeof(float)));
 }
 
 // Thin lens: the rays of one pixel from all over the aperture meet on the plane of focus at

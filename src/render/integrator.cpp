@@ -124,19 +124,45 @@ struct Integrator::PathState {
   int splits = 0;
   int events = 0;
   PaddedSets padded;                    // the camera sample's padded Owen-Sobol sets
+  // A light branch of the first bounce (bounce_branch, light_branch_goes_on): at its next
+  // diffuse vertex, after that vertex's direct light, it stops (light_only) or goes on with
+  // its throughput times continuation_gain, the padded point of its bounce there being
+  // continuation_index.
+  bool light_branch = false;
+  bool light_only = false;
+  double continuation_gain = 1.0;
+  std::uint32_t continuation_index = 0;
 };
 
 namespace {
-/// Branch b of B of a first diffuse vertex's bounce: its throughput is 1 / B of the vertex's
-/// (roulette compares it with the scale divided alike), and with padded sets its points are
-/// index s B + b of each set (s the camera sample), so that a pixel's K shading samples draw
-/// the first K B points, a net again. B = 1: the state itself.
+/// Branch k of the B L of a first diffuse vertex's bounce (B full branches, each of L light
+/// branches): its throughput is 1 / (B L) of the vertex's (roulette compares it with the scale
+/// divided alike), and with padded sets its points are index s B L + k of each set (s the
+/// camera sample), so that a pixel's K shading samples draw the first K B L points, a net
+/// again. B L = 1: the state itself.
+///
+/// Light branches (L > 1): of full branch f's L branches (k = f L + j), the one with
+/// j = s mod L goes on beyond its next diffuse vertex, the others stop there after its direct
+/// light (light_branch_goes_on). Split each branch's estimate at that point into D (what
+/// comes before: the environment or an LED met, a specular chain, that vertex's NEE or MNEE)
+/// and C (the continuation): the L branches give (1 / L) sum_j D_j + (1 / L) L C_c, whose
+/// expectation is E[D] + E[C], the one branch's (the branches' numbers are each uniform, and
+/// c is fixed by s). The continuing branch's bounce there takes point s B + f of that
+/// vertex's bounce set, so that those K B directions are a net too.
 template <class State>
-State bounce_branch(const State& st, int b, int branches) {
+State bounce_branch(const State& st, int k, int full, int light) {
   State branch = st;
-  if (branches == 1) return branch;
-  branch.roulette_scale = st.roulette_scale / branches;
-  branch.padded.sample_index = st.padded.sample_index * static_cast<std::uint32_t>(branches) + static_cast<std::uint32_t>(b);
+  const int total = full * light;
+  if (total == 1) return branch;
+  const std::uint32_t s = st.padded.sample_index;
+  branch.roulette_scale = st.roulette_scale / total;
+  branch.padded.sample_index = s * static_cast<std::uint32_t>(total) + static_cast<std::uint32_t>(k);
+  if (light > 1) {
+    branch.light_branch = true;
+    branch.light_only = static_cast<std::uint32_t>(k % light) != s % static_cast<std::uint32_t>(light);
+    branch.continuation_gain = light;
+    branch.continuation_index = s * static_cast<std::uint32_t>(full) + static_cast<std::uint32_t>(k / light);
+  }
   return branch;
 }
 /// Whether the path's current diffuse vertex draws from padded sets.
@@ -211,6 +237,16 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
     throw std::invalid_argument("Integrator: an exposure motion needs its poses and non-negative times");
+}
+
+bool Integrator::light_branch_goes_on(double& beta, PathState& st) {
+  if (!st.light_branch) return true;
+  st.light_branch = false;
+  if (st.light_only) return false;
+  beta *= st.continuation_gain;
+  st.roulette_scale *= st.continuation_gain;
+  st.padded.sample_index = st.continuation_index;
+  return true;
 }
 
 double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::Pcg32& rng) const {
@@ -450,7 +486,7 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   }
   if (!st.shade_diffuse) return radiance;
   if (st.camera_chain) st.roulette_scale = st.shading_weight;
-  const double beta_d = beta * diffuse_scale * (st.camera_chain ? st.shading_weight : 1.0);
+  double beta_d = beta * diffuse_scale * (st.camera_chain ? st.shading_weight : 1.0);
   // The sclera as a scattering medium: what the coat transmits walks in it. The conjunctiva's
   // layer (vessels, limbal band) is applied at the entry point for both of its passes: the
   // walk's lateral spread (a transport mean free path, ~0.2 mm) does not reach it.
@@ -484,13 +520,15 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
-  const int branches = st.camera_chain ? first_bounce_branches() : 1;
-  for (int b = 0; b < branches; ++b) {
-    const PathState branch = bounce_branch(st, b, branches);
+  if (!light_branch_goes_on(beta_d, st)) return radiance;
+  const int full = st.camera_chain ? first_bounce_branches() : 1;
+  const int light = st.camera_chain ? first_bounce_light_branches() : 1;
+  for (int k = 0; k < full * light; ++k) {
+    const PathState branch = bounce_branch(st, k, full, light);
     const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
                                  : Vec2{rng.next_double(), rng.next_double()};
     const Vec3 local = sample_cosine_hemisphere(u_bounce);
-    double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi / branches;
+    double next_beta = beta_d * material.diffuse_brdf_from_reflectance(f, local.z()) * core::pi / (full * light);
     if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
     radiance += diffuse_bounce(hit.point, n, local, next_beta, branch, false, rng);
   }
@@ -532,6 +570,7 @@ double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double
   // The path goes on from where the walk left, as from a diffuse vertex.
   if (!end.exited || st.bounces + 1 > settings_.max_bounces) return radiance;
   double next_beta = beta * end.weight;
+  if (!light_branch_goes_on(next_beta, st)) return radiance;
   if (!roulette_bounce(next_beta, roulette_on() * st.roulette_scale, rng)) return radiance;
   PathState next = st;
   next.camera_chain = false;
@@ -663,10 +702,12 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
   }
   // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
-  const int branches = first_diffuse ? first_bounce_branches() : 1;
-  for (int b = 0; b < branches; ++b) {
-    const PathState branch = bounce_branch(st, b, branches);
-    double next_beta = beta * albedo / branches;
+  if (!light_branch_goes_on(beta, st)) return radiance;
+  const int full = first_diffuse ? first_bounce_branches() : 1;
+  const int light = first_diffuse ? first_bounce_light_branches() : 1;
+  for (int k = 0; k < full * light; ++k) {
+    const PathState branch = bounce_branch(st, k, full, light);
+    double next_beta = beta * albedo / (full * light);
     if (!roulette_bounce(next_beta, roulette_on() * branch.roulette_scale, rng)) continue;
     const Vec2 u_bounce = padded ? padded_point(branch.padded, st.bounces, use_bounce, leds_.size())
                                  : Vec2{rng.next_double(), rng.next_double()};
@@ -757,6 +798,7 @@ double Integrator::shade_pupil(const SurfaceHit& hit, double beta, PathState st,
   // one direction uniform in the cone, traced out of the eye as a bounce; an LED it meets
   // counts nothing (counted above).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
+  if (!light_branch_goes_on(beta, st)) return radiance;
   const bool padded = padded_at(st.padded, st.bounces);
   const Vec2 u_cone = padded ? padded_point(st.padded, st.bounces, use_bounce, leds_.size())
                              : Vec2{rng.next_double(), rng.next_double()};

@@ -75,6 +75,8 @@ class Integrator {
   const RenderSettings& settings() const { return settings_; }
   /// The bounce directions at a first diffuse vertex (render.first_bounce_branches, at least 1).
   int first_bounce_branches_in_effect() const { return first_bounce_branches(); }
+  /// The light branches of each of them (render.first_bounce_light_branches, at least 1).
+  int first_bounce_light_branches_in_effect() const { return first_bounce_light_branches(); }
   /// The number of shading samples per pixel in effect.
   int shading_samples() const;
   /// The iris texture of eye `eye_index` (each eye draws its own procedural iris).
@@ -90,6 +92,10 @@ class Integrator {
   struct PathState;
   double roulette_on() const { return settings_.russian_roulette ? 1.0 : 0.0; }
   int first_bounce_branches() const { return std::max(1, settings_.first_bounce_branches); }
+  int first_bounce_light_branches() const { return std::max(1, settings_.first_bounce_light_branches); }
+  /// The end of a light branch's direct light at its next diffuse vertex (PathState): false
+  /// when the branch stops there; otherwise the continuation's weight applied to `beta`.
+  static bool light_branch_goes_on(double& beta, PathState& state);
   double trace(core::Vec3 origin, core::Vec3 direction, double throughput, PathState state,
                core::Pcg32& rng) const;
   /// A diffuse surface outside the eye, with or without a smooth coat: the sclera, skin or

@@ -68,6 +68,13 @@ struct RenderSettings {
   /// the indirect light carries nearly all of a typical skin, sclera or iris pixel's Monte
   /// Carlo noise, and B branches cost far less than B times the samples.
   int first_bounce_branches = 1;
+  /// Light branches of each of those bounces (L): L bounce directions (each weighted 1 / L) of
+  /// which every one gathers the light at its next diffuse vertex (the LEDs by next-event
+  /// estimation, the environment, an LED met with MIS) and only one goes on beyond it, its
+  /// continuation weighted L, so that the deeper bounces stay unbiased: the first bounce's
+  /// light at L bounce rays and L times that vertex's shadow rays, not L whole paths
+  /// (docs/rendering.md, "Branched path tracing").
+  int first_bounce_light_branches = 1;
 };
 
 }  // namespace eyeray::render

@@ -22,6 +22,8 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, d
   rs.shading_samples_per_pixel =
       r.integer("shading_samples_per_pixel", defaults.render.shading_samples_per_pixel, 0, 1 << 20);
   rs.first_bounce_branches = r.integer("first_bounce_branches", defaults.render.first_bounce_branches, 1, 64);
+  rs.first_bounce_light_branches =
+      r.integer("first_bounce_light_branches", defaults.render.first_bounce_light_branches, 1, 16);
   rs.seed = static_cast<std::uint64_t>(r.integer("seed", static_cast<int>(defaults.render.seed), 0, 2147483647));
   rs.image_index = static_cast<std::uint64_t>(r.integer("image_index", static_cast<int>(defaults.render.image_index), 0, 2147483647));
   rs.max_bounces = r.integer("max_bounces", defaults.render.max_bounces, 0, 64);
