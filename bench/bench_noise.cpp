@@ -27,7 +27,8 @@
 // (and a table on stderr). EYERAY_NOISE_SPP / EYERAY_NOISE_SHADING override the scene's
 // samples_per_pixel / shading_samples_per_pixel, EYERAY_NOISE_BRANCHES the first bounce's
 // branches (render.first_bounce_branches), EYERAY_NOISE_LIGHT_BRANCHES its light branches
-// (render.first_bounce_light_branches); for diagnosis, EYERAY_NOISE_BOUNCES the
+// (render.first_bounce_light_branches), EYERAY_NOISE_DIRECT_ALL (0 or 1)
+// render.direct_light_every_sample; for diagnosis, EYERAY_NOISE_BOUNCES the
 // max_bounces, and EYERAY_NOISE_SMOOTH_SKIN (any value) turns the skin's pores and lines off.
 // Deterministic (fixed seeds), so valid on a loaded machine; only the times vary.
 #include <benchmark/benchmark.h>
@@ -39,6 +40,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -81,7 +83,8 @@ std::vector<float> render_crop(const render::Integrator& integrator, const rende
   return out;
 }
 
-std::array<RegionNoise, regions.size()> measure(const std::string& name, bool padded, double& seconds_per_render) {
+std::array<RegionNoise, regions.size()> measure(const std::string& name, bool padded, double& seconds_per_render,
+                                               double& cpu_seconds_per_render) {
   auto d = scene::load_scene_file(std::string(EYERAY_SOURCE_DIR) + "/examples/" + name);
   scene::Scene s = scene::build_scene(d);
   // Optional overrides of the sample counts, for noise at other settings (equal-noise runs).
@@ -90,6 +93,7 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   // Diagnostics: which part of the light the noise is in.
   if (const char* v = std::getenv("EYERAY_NOISE_BRANCHES")) s.render.first_bounce_branches = std::atoi(v);
   if (const char* v = std::getenv("EYERAY_NOISE_LIGHT_BRANCHES")) s.render.first_bounce_light_branches = std::atoi(v);
+  if (const char* v = std::getenv("EYERAY_NOISE_DIRECT_ALL")) s.render.direct_light_every_sample = std::atoi(v) != 0;
   if (const char* v = std::getenv("EYERAY_NOISE_BOUNCES")) s.render.max_bounces = std::atoi(v);
   if (std::getenv("EYERAY_NOISE_SMOOTH_SKIN")) s.materials.skin_detail.pore_depth_mm = s.materials.skin_detail.line_depth_mm = 0.0;
   const eyeray::pipeline::SceneRenderer renderer(d, s);
@@ -141,8 +145,10 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   const render::Integrator integrator_a(s.camera, eyes, s.leds, renderer.tracer(), s.materials, settings_a);
   const render::Integrator integrator_b(s.camera, eyes, s.leds, renderer.tracer(), s.materials, settings_b);
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();  // the process's CPU time (all threads)
   const std::vector<float> a = render_crop(integrator_a, crop);
   seconds_per_render = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  cpu_seconds_per_render = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const std::vector<float> b = render_crop(integrator_b, crop);
 
   const double k_dn = params.gain_dn_per_e;
@@ -213,9 +219,13 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
     o.mc_noise_median_dn = *middle / 0.6745;
     o.mc_noise_psf_dn = std::sqrt(sum_psf_var_dn2 / count);
   }
-  std::fprintf(stderr, "%s, padded Sobol %s: crop %d,%d %dx%d, exposure %.4g ms, spp %d (shading %d)\n",
+  std::fprintf(stderr,
+               "%s, padded Sobol %s: crop %d,%d %dx%d, exposure %.4g ms, spp %d (shading %d), branches %d x %d light, "
+               "direct light at every sample %d; crop render %.2f s (CPU %.2f s)\n",
                name.c_str(), padded ? "on" : "off", crop.x0, crop.y0, crop.width, crop.height, exposure_ms,
-               s.render.samples_per_pixel, renderer.integrator().shading_samples());
+               s.render.samples_per_pixel, renderer.integrator().shading_samples(), s.render.first_bounce_branches,
+               s.render.first_bounce_light_branches, s.render.direct_light_every_sample ? 1 : 0, seconds_per_render,
+               cpu_seconds_per_render);
   for (std::size_t r = 0; r < regions.size(); ++r) {
     const RegionNoise& o = out[r];
     std::fprintf(stderr,
@@ -231,8 +241,8 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
 
 void BM_NoiseSkinScleraIris(benchmark::State& state, const std::string& name) {
   std::array<RegionNoise, regions.size()> noise{};
-  double seconds = 0.0;
-  for (auto _ : state) noise = measure(name, state.range(0) == 1, seconds);
+  double seconds = 0.0, cpu_seconds = 0.0;
+  for (auto _ : state) noise = measure(name, state.range(0) == 1, seconds, cpu_seconds);
   for (std::size_t r = 0; r < regions.size(); ++r) {
     const std::string label = render::label_name(regions[r]);
     const RegionNoise& o = noise[r];
@@ -248,6 +258,7 @@ void BM_NoiseSkinScleraIris(benchmark::State& state, const std::string& name) {
     state.counters[label + "_ratio_median"] = o.sensor_noise_dn > 0 ? o.mc_noise_median_dn / o.sensor_noise_dn : 0.0;
   }
   state.counters["crop_render_s"] = seconds;
+  state.counters["crop_render_cpu_s"] = cpu_seconds;
 }
 BENCHMARK_CAPTURE(BM_NoiseSkinScleraIris, head_mounted, std::string("setups/head-mounted.json"))
     ->ArgName("padded")->Arg(0)->Arg(1)

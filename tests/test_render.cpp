@@ -973,24 +973,29 @@ TEST(Render, PaddedSobolIsUnbiasedAndLessNoisy) {
 // continuation weighted 1 instead of L, i.e. losing (L - 1) / L of the light beyond the
 // second vertex, fails this by many standard errors). The same for 2 full branches of 2 light
 // branches each. Less noisy: the per-pixel variance (two seeds, E (a - b)^2 / 2) on skin and
-// sclera falls below 0.6 of one branch's. And bit-identical on one and two threads.
+// sclera falls below 0.6 of one branch's. And bit-identical on one and two threads. The direct
+// light at every camera sample (render.direct_light_every_sample; 8 of 32 samples shading) is
+// unbiased in the same way, and not noisier.
 TEST(Render, FirstBounceLightBranchesAreUnbiasedAndLessNoisy) {
   auto s = make_scene(R"({"camera": {"position_mm": [8, -24, 36], "look_at_mm": [0, 0, 10], "resolution_px": [160, 120],
         "focal_length_mm": 0.7, "pixel_pitch_um": 3, "f_number": 1.4},
       "leds": [{"position_mm": [-14, 10, 36], "radius_mm": 0.5}, {"position_mm": [16, 8, 36], "radius_mm": 0.5}],
       "eyelids": {"closedness": 0.2}, "face": {},
-      "render": {"samples_per_pixel": 16, "shading_samples_per_pixel": 16, "max_bounces": 4,
+      "render": {"samples_per_pixel": 32, "shading_samples_per_pixel": 8, "max_bounces": 4,
                  "environment": {"zenith_radiance": 0.003, "nadir_radiance": 0.001}}})");
   const render::RayTracer tracer(s.eye, s.leds, s.face);
   const double n_eye = s.eye.geometry().cornea_refractive_index;
   const render::CoverageImage coverage = render::render_coverage(s.camera, tracer, n_eye, {}, 2);
   const auto& in = s.camera.intrinsics();
-  // One branch seeds 0, 1; four light branches seeds 2, 3; two by two seed 4.
+  // One branch seeds 0, 1; four light branches seeds 2, 3; two by two seed 4; one branch with
+  // the direct light at every sample seeds 5, 6.
+  constexpr int runs = 7;
   std::vector<std::unique_ptr<render::Integrator>> integrators;
-  for (int k = 0; k < 5; ++k) {
+  for (int k = 0; k < runs; ++k) {
     render::RenderSettings settings = s.render;
-    settings.first_bounce_light_branches = k < 2 ? 1 : k < 4 ? 4 : 2;
+    settings.first_bounce_light_branches = k == 2 || k == 3 ? 4 : k == 4 ? 2 : 1;
     settings.first_bounce_branches = k == 4 ? 2 : 1;
+    settings.direct_light_every_sample = k >= 5;
     settings.seed = static_cast<std::uint64_t>(k);
     integrators.push_back(std::make_unique<render::Integrator>(s.camera, s.eye, s.leds, tracer, s.materials, settings));
   }
@@ -1004,31 +1009,38 @@ TEST(Render, FirstBounceLightBranchesAreUnbiasedAndLessNoisy) {
           pixels.emplace_back(x, y);
     if (pixels.size() > 400) pixels.resize(400);
     ASSERT_GT(pixels.size(), 40u) << render::label_name(label);
-    std::vector<std::array<double, 5>> v(pixels.size());
+    std::vector<std::array<double, runs>> v(pixels.size());
     tbb::parallel_for(std::size_t(0), pixels.size(), [&](std::size_t i) {
-      for (int k = 0; k < 5; ++k) v[i][k] = integrators[k]->pixel(pixels[i].first, pixels[i].second);
+      for (int k = 0; k < runs; ++k) v[i][k] = integrators[k]->pixel(pixels[i].first, pixels[i].second);
     });
-    double mean_one = 0.0, var_one = 0.0, var_light = 0.0;
-    double sum4 = 0.0, sum4_2 = 0.0, sum22 = 0.0, sum22_2 = 0.0;
+    double mean_one = 0.0, var_one = 0.0, var_light = 0.0, var_direct = 0.0;
+    double sum4 = 0.0, sum4_2 = 0.0, sum22 = 0.0, sum22_2 = 0.0, sum_d = 0.0, sum_d2 = 0.0;
     for (const auto& p : v) {
       const double one = 0.5 * (p[0] + p[1]);
-      const double d4 = 0.5 * (p[2] + p[3]) - one, d22 = p[4] - one;
-      sum4 += d4, sum4_2 += d4 * d4, sum22 += d22, sum22_2 += d22 * d22;
+      const double d4 = 0.5 * (p[2] + p[3]) - one, d22 = p[4] - one, d_direct = 0.5 * (p[5] + p[6]) - one;
+      sum4 += d4, sum4_2 += d4 * d4, sum22 += d22, sum22_2 += d22 * d22, sum_d += d_direct, sum_d2 += d_direct * d_direct;
       mean_one += one;
       var_one += 0.5 * (p[0] - p[1]) * (p[0] - p[1]);
       var_light += 0.5 * (p[2] - p[3]) * (p[2] - p[3]);
+      var_direct += 0.5 * (p[5] - p[6]) * (p[5] - p[6]);
     }
     const double n = static_cast<double>(v.size());
     mean_one /= n;
     const double m4 = sum4 / n, se4 = std::sqrt(std::max(0.0, sum4_2 / n - m4 * m4) / n);
     const double m22 = sum22 / n, se22 = std::sqrt(std::max(0.0, sum22_2 / n - m22 * m22) / n);
+    const double md = sum_d / n, se_d = std::sqrt(std::max(0.0, sum_d2 / n - md * md) / n);
     std::cout << render::label_name(label) << " (" << v.size() << " px): one branch " << mean_one
               << "; 4 light branches differ by " << m4 << " +- " << se4 << ", 2 x 2 by " << m22 << " +- " << se22
-              << "; variance ratio 4 light / 1 " << var_light / var_one << "\n";
+              << ", direct light at every sample by " << md << " +- " << se_d << "; variance ratios: 4 light / 1 "
+              << var_light / var_one << ", direct at every sample / not " << var_direct / var_one << "\n";
     ASSERT_GT(mean_one, 0.0);
     EXPECT_LT(std::abs(m4), 4.0 * se4 + 1e-12) << render::label_name(label);
     EXPECT_LT(std::abs(m22), 4.0 * se22 + 1e-12) << render::label_name(label);
-    if (label != render::Label::iris) EXPECT_LT(var_light, 0.6 * var_one) << render::label_name(label);
+    EXPECT_LT(std::abs(md), 4.0 * se_d + 1e-12) << render::label_name(label);
+    if (label != render::Label::iris) {
+      EXPECT_LT(var_light, 0.6 * var_one) << render::label_name(label);
+      EXPECT_LT(var_direct, var_one) << render::label_name(label);
+    }
   }
   // Bit-identical on one and two threads (a face crop, four light branches).
   auto crop = [&](int threads) {

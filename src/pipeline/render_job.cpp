@@ -248,6 +248,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
       {"shading_samples_per_pixel", integrator.shading_samples()},
       {"first_bounce_branches", integrator.first_bounce_branches_in_effect()},
       {"first_bounce_light_branches", integrator.first_bounce_light_branches_in_effect()},
+      {"direct_light_every_sample", rs.direct_light_every_sample},
       {"seed", rs.seed},
       {"image_index", rs.image_index},
       {"max_bounces", rs.max_bounces},

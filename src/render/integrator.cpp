@@ -104,6 +104,7 @@ struct Integrator::PixelCache {
 struct Integrator::PathState {
   PixelCache* cache = nullptr;          // shared by the samples of one pixel (or none)
   bool shade_diffuse = true;            // this camera sample shades diffuse surfaces
+  bool direct_only = false;             // ... or only the LEDs' direct light outside the eye (direct_light_every_sample)
   double shading_weight = 1.0;          // spp / shading samples, applied at the first diffuse vertex
   double roulette_scale = 1.0;          // the shading weight once applied: roulette compares beta / it
   bool inside = false;                  // in the eye's medium (index n)
@@ -233,7 +234,9 @@ Integrator::Integrator(const model::Camera& camera, const std::vector<const mode
     if (materials.iris_relief && materials.iris_relief_mm > 0.0 && texture.procedural())
       iris_reliefs_.back().emplace(*texture.procedural(), materials.iris_relief_mm);
   }
-  face_first_test_ = settings.skip_empty_pixels && settings.environment.black() && tracer.has_face();
+  // (Not when every sample shades the face's direct light.)
+  face_first_test_ = settings.skip_empty_pixels && settings.environment.black() && tracer.has_face() &&
+                     !settings.direct_light_every_sample;
   motion_ = motion;
   if (motion_ && (!motion_->pose_at || !(motion_->exposure_ms >= 0.0) || !(motion_->row_time_ms >= 0.0)))
     throw std::invalid_argument("Integrator: an exposure motion needs its poses and non-negative times");
@@ -256,7 +259,7 @@ double Integrator::trace(Vec3 origin, Vec3 d, double beta, PathState st, core::P
   for (; st.events < max_events; ++st.events) {
     if (beta == 0.0) return radiance;
     std::optional<SurfaceHit> hit;
-    if (face_first_test_ && !st.shade_diffuse && !st.inside) {
+    if (face_first_test_ && !st.shade_diffuse && !st.direct_only && !st.inside) {
       // A sample that shades nothing diffuse gains only from the eyes and the LEDs: the face
       // (uncoated skin and hair) and the black background give it exactly 0. So the eyes and
       // LEDs alone are searched first (a few primitives), and the face only for whether it
@@ -427,13 +430,16 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   // A textured surface (the sclera with its image) has its own albedo at each point.
   std::optional<CoatedDiffuse> textured;
   // (Only an eye's surface is textured: hit_in.eye_index names its eye.)
-  if (row.textured && st.shade_diffuse && !sclera_textures_[hit_in.eye_index].uniform()) {
+  // A camera sample that shades only the LEDs' direct light does so at the first diffuse
+  // vertex of its specular chain (RenderSettings::direct_light_every_sample).
+  const bool direct_here = st.shade_diffuse || (st.direct_only && st.camera_chain);
+  if (row.textured && direct_here && !sclera_textures_[hit_in.eye_index].uniform()) {
     const model::Eye& eye = st.eyes ? *st.eyes[hit_in.eye_index] : *eyes_[hit_in.eye_index];
     textured = untextured.textured(sclera_textures_[hit_in.eye_index].relative_reflectance(eye.to_eye(hit_in.point)));
   }
   const CoatedDiffuse& material = textured ? *textured : untextured;
   // Without a coat (skin, hair) a sample that shades nothing diffuse gets nothing here.
-  if (!st.shade_diffuse && material.coat_index() == 1.0) return 0.0;
+  if (!direct_here && material.coat_index() == 1.0) return 0.0;
   // Skin and hair (single-precision triangles and curves) spawn their rays a little off the
   // surface, on the side the ray came from; the eye's analytic surfaces are exact and need no
   // offset.
@@ -484,13 +490,22 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
   } else {
     diffuse_scale = 1.0 / (1.0 - f);
   }
-  if (!st.shade_diffuse) return radiance;
+  if (!direct_here) return radiance;
+  // With direct_light_every_sample, every camera sample estimates the LEDs' direct light at its
+  // first diffuse vertex (NEE weight 1: the mean over spp samples), and the shading samples alone
+  // the rest (the bounce, weighted spp / K): two unbiased estimates of the two parts of the
+  // pixel integral. (The MIS weights are those of one NEE and one BSDF sample as before: any
+  // weights summing to 1 over the two techniques keep each part unbiased.)
+  const bool direct_all = st.camera_chain && settings_.direct_light_every_sample;
   if (st.camera_chain) st.roulette_scale = st.shading_weight;
   double beta_d = beta * diffuse_scale * (st.camera_chain ? st.shading_weight : 1.0);
+  const double beta_direct = direct_all ? beta * diffuse_scale : beta_d;
   // The sclera as a scattering medium: what the coat transmits walks in it. The conjunctiva's
   // layer (vessels, limbal band) is applied at the entry point for both of its passes: the
-  // walk's lateral spread (a transport mean free path, ~0.2 mm) does not reach it.
+  // walk's lateral spread (a transport mean free path, ~0.2 mm) does not reach it. (Its
+  // direct light is the walk's: the shading samples' alone.)
   if (sclera_medium_ && row.surface == Surface::sclera) {
+    if (!st.shade_diffuse) return radiance;
     const model::Eye& eye = st.eyes ? *st.eyes[hit.eye_index] : *eyes_[hit.eye_index];
     const ScleraTexture& layer_texture = sclera_textures_[hit.eye_index];
     const double layer = layer_texture.uniform() ? 1.0 : layer_texture.relative_reflectance(eye.to_eye(hit.point));
@@ -515,8 +530,9 @@ double Integrator::shade_coated_diffuse(const SurfaceHit& hit_in, const SurfaceR
     // MIS with BSDF sampling, which can find the LED only when a bounce follows.
     const double bsdf_pdf = cosine_hemisphere_pdf(cos_o);
     const double mis = bounce_follows ? power_heuristic(s.pdf, bsdf_pdf) : 1.0;
-    radiance += beta_d * material.diffuse_brdf_from_reflectance(f, cos_o) * cos_o * emitted / s.pdf * mis;
+    radiance += beta_direct * material.diffuse_brdf_from_reflectance(f, cos_o) * cos_o * emitted / s.pdf * mis;
   }
+  if (!st.shade_diffuse) return radiance;  // a sample of the direct light only
 
   // Continue with a cosine-weighted diffuse bounce (Russian roulette after two).
   if (st.bounces + 1 > settings_.max_bounces) return radiance;
@@ -885,7 +901,7 @@ double Integrator::pixel(int x, int y) const {
   // hair have no specular part) or a black background: its samples beyond the shading ones
   // add exactly 0 (bit-identical to tracing them).
   int samples = settings_.samples_per_pixel;
-  if (settings_.skip_empty_pixels && settings_.environment.black() &&
+  if (settings_.skip_empty_pixels && settings_.environment.black() && !settings_.direct_light_every_sample &&
       pixel_bundle_misses(camera_, lens_inverse, settings_.depth_of_field, tracer_.specular_bounding_balls()))
     samples = shading;
   PixelCache cache;
@@ -932,6 +948,7 @@ double Integrator::pixel(int x, int y) const {
     state.cache = &cache;
     state.padded = {settings_.padded_sobol, set_key, pixel_index, index};
     state.shade_diffuse = s < shading;
+    state.direct_only = !state.shade_diffuse && settings_.direct_light_every_sample;
     state.shading_weight = static_cast<double>(settings_.samples_per_pixel) / shading;
     sum += trace(ray.origin, ray.direction, 1.0, state, rng);
   }

@@ -75,6 +75,12 @@ struct RenderSettings {
   /// light at L bounce rays and L times that vertex's shadow rays, not L whole paths
   /// (docs/rendering.md, "Branched path tracing").
   int first_bounce_light_branches = 1;
+  /// Every camera sample, not only the shading ones, estimates the LEDs' direct light (NEE) at
+  /// the first diffuse vertex outside the eye (skin, hair, the sclera), weighted 1 instead of
+  /// spp / K; the bounce stays the shading samples'. The direct light's noise is then that of
+  /// spp samples: at lashes' shadows and the skin's edges, where a pixel's 16 shading samples
+  /// straddle a shadow, it is most of a region's RMS noise. The iris and the pupil keep K.
+  bool direct_light_every_sample = false;
 };
 
 }  // namespace eyeray::render
