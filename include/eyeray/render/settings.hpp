@@ -68,6 +68,19 @@ struct RenderSettings {
   /// the indirect light carries nearly all of a typical skin, sclera or iris pixel's Monte
   /// Carlo noise, and B branches cost far less than B times the samples.
   int first_bounce_branches = 1;
+  /// Light branches of each of those bounces (L): L bounce directions (each weighted 1 / L) of
+  /// which every one gathers the light at its next diffuse vertex (the LEDs by next-event
+  /// estimation, the environment, an LED met with MIS) and only one goes on beyond it, its
+  /// continuation weighted L, so that the deeper bounces stay unbiased: the first bounce's
+  /// light at L bounce rays and L times that vertex's shadow rays, not L whole paths
+  /// (docs/rendering.md, "Branched path tracing").
+  int first_bounce_light_branches = 1;
+  /// Every camera sample, not only the shading ones, estimates the LEDs' direct light (NEE) at
+  /// the first diffuse vertex outside the eye (skin, hair, the sclera), weighted 1 instead of
+  /// spp / K; the bounce stays the shading samples'. The direct light's noise is then that of
+  /// spp samples: at lashes' shadows and the skin's edges, where a pixel's 16 shading samples
+  /// straddle a shadow, it is most of a region's RMS noise. The iris and the pupil keep K.
+  bool direct_light_every_sample = false;
 };
 
 }  // namespace eyeray::render
