@@ -114,6 +114,17 @@ void BM_RenderNearEyeIrisRelief640x480(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderNearEyeIrisRelief640x480)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
+// Tabulating the relief (iris_relief.hpp): the height table built once per eye per render, in
+// the Integrator's construction (which the render benchmarks above leave out of their loop).
+void BM_IrisReliefTable(benchmark::State& state) {
+  const eyeray::render::ProceduralIris iris(eyeray::render::IrisPreset::light, 1);
+  for (auto _ : state) {
+    eyeray::render::IrisRelief relief(iris, 0.08);
+    benchmark::DoNotOptimize(relief);
+  }
+}
+BENCHMARK(BM_IrisReliefTable)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The near-eye example with the whole face (lids, lashes, periocular skin, caruncle), at its
 // own settings (8 shading samples, 4 bounces) and the given samples per pixel.
 void BM_RenderNearEyeFaceExample640x480(benchmark::State& state) {

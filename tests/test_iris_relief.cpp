@@ -112,6 +112,7 @@ PatchMeans patch_means(const render::ProceduralIris& iris, const render::IrisRel
     return ((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
   };
   const int n = static_cast<int>(std::round(2 * half / spacing));
+  const double cell = 2 * half / n;  // the model's n x n cells tile the patch exactly
   // The model: every base point of the patch.
   struct Sums {
     double model = 0.0, naive = 0.0, flat = 0.0, brute = 0.0;
@@ -125,10 +126,11 @@ PatchMeans patch_means(const render::ProceduralIris& iris, const render::IrisRel
       [&](const tbb::blocked_range<int>& rows, Sums sums) {
         for (int i = rows.begin(); i != rows.end(); ++i)
           for (int j = 0; j < n; ++j) {
-            const double x = cx - half + (i + jitter(i, j, 0, 0)) * spacing, y = cy - half + (j + jitter(i, j, 0, 1)) * spacing;
+            const double x = cx - half + (i + jitter(i, j, 0, 0)) * cell, y = cy - half + (j + jitter(i, j, 0, 1)) * cell;
             const double a = albedo(x, y) / pi;
-            const double h0 = relief.height_mm(x, y, frame);
-            const Vec2 g = relief.gradient(x, y, h0, frame);
+            const auto at = relief.sample(x, y, frame);
+            const double h0 = at.height_mm;
+            const Vec2 g = at.gradient;
             const Vec3 nrm = render::IrisRelief::normal(g);
             const double w = relief.view_weight(x, y, h0, g, v, frame);
             const double lit = relief.clears(x, y, h0, l, frame) ? 1.0 : 0.0;
@@ -161,8 +163,10 @@ PatchMeans patch_means(const render::ProceduralIris& iris, const render::IrisRel
         return sums;
       },
       add);
-  const double count = static_cast<double>(n) * n;
-  return {model.model / count, brute.brute / count, model.naive / count, model.flat / count};
+  // The model's mean over its n^2 cells; the brute force's rays each stand for spacing^2 of
+  // the patch's (2 half)^2.
+  const double count = static_cast<double>(n) * n, rays = 4 * half * half / (spacing * spacing);
+  return {model.model / count, brute.brute / rays, model.naive / count, model.flat / count};
 }
 
 TEST(IrisRelief, NormalMapWithMaskingAndShadowingMatchesTheHeightFieldTraced) {
@@ -247,10 +251,80 @@ TEST(IrisRelief, TheStromaKeepsItsVolumeAsThePupilChanges) {
     for (const double s : {0.1, 0.4, 0.8}) {
       const double r = rp + s * (ri - rp), phi = 1.3;
       EXPECT_NEAR(relief.height_mm(r * std::cos(phi), r * std::sin(phi), frame),
-                  0.15 * factor * iris.relative_height(s, phi), 1e-12);
+                  0.15 * factor * relief.relative_height(s, phi), 1e-12);
     }
   }
   EXPECT_EQ(render::IrisRelief::thickness_factor(5.9, 6.0), 2.0);  // clamped
+}
+
+TEST(IrisRelief, TheTableReproducesTheProceduralHeights) {
+  // The table (the relief's definition) against the generator it samples, at random (s, phi)
+  // off the grid, and exactly (to a float's rounding) at its nodes.
+  for (const auto preset : {render::IrisPreset::light, render::IrisPreset::dark}) {
+    const render::ProceduralIris iris(preset, 11);
+    const render::IrisRelief relief(iris, 0.08);
+    std::uint64_t state = 0x853c49e6748fea9bull;
+    auto uniform = [&state] {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      return static_cast<double>(state >> 11) * 0x1.0p-53;
+    };
+    double sum2 = 0.0, range2 = 0.0;
+    constexpr int n = 200000;
+    std::vector<double> errors;
+    for (int k = 0; k < n; ++k) {
+      const double s = uniform(), phi = 2 * pi * uniform();
+      const double exact = iris.relative_height(s, phi), error = relief.relative_height(s, phi) - exact;
+      sum2 += error * error, range2 += exact * exact;
+      errors.push_back(std::abs(error));
+    }
+    std::sort(errors.begin(), errors.end());
+    const double rms = std::sqrt(sum2 / n), rms_height = std::sqrt(range2 / n);
+    const double p99 = errors[n * 99 / 100], p999 = errors[n * 999 / 1000];
+    std::cout << (preset == render::IrisPreset::light ? "light" : "dark") << ": table against the generator, rms "
+              << rms << " (of heights of rms " << rms_height << "), 99 % within " << p99 << ", 99.9 % within " << p999
+              << ", worst " << errors.back() << " (relative units; a crypt 1)\n";
+    EXPECT_LT(rms, 0.003);
+    for (int k = 0; k < 1000; ++k) {
+      const int i = static_cast<int>(uniform() * (render::IrisRelief::radial_intervals + 1));
+      const int j = static_cast<int>(uniform() * render::IrisRelief::angular_samples);
+      const double s = static_cast<double>(i) / render::IrisRelief::radial_intervals;
+      const double phi = 2 * pi * j / render::IrisRelief::angular_samples;
+      EXPECT_NEAR(relief.relative_height(s, phi), iris.relative_height(s, phi), 1e-6) << s << " " << phi;
+    }
+  }
+}
+
+TEST(IrisRelief, TheGradientIsTheHeightsDerivative) {
+  // The analytic gradient of the interpolant against central differences of the heights
+  // (0.1 nm: within one cell but at a few cell edges), at random points over the iris, for
+  // two pupils.
+  const render::ProceduralIris iris(render::IrisPreset::light, 5);
+  const render::IrisRelief relief(iris, 0.08);
+  std::uint64_t state = 0xda3e39cb94b95bdbull;
+  auto uniform = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (const double rp : {2.0, 3.5}) {
+    const auto frame = relief.frame(rp, 6.0);
+    int far = 0;
+    constexpr int n = 20000;
+    double worst_slope = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const double r = rp + (6.0 - rp) * uniform(), phi = 2 * pi * uniform();
+      const double x = r * std::cos(phi), y = r * std::sin(phi);
+      const auto at = relief.sample(x, y, frame);
+      EXPECT_EQ(at.height_mm, relief.height_mm(x, y, frame));
+      constexpr double e = 1e-7;
+      const Vec2 g((relief.height_mm(x + e, y, frame) - relief.height_mm(x - e, y, frame)) / (2 * e),
+                   (relief.height_mm(x, y + e, frame) - relief.height_mm(x, y - e, frame)) / (2 * e));
+      worst_slope = std::max(worst_slope, at.gradient.norm());
+      if ((g - at.gradient).norm() > 1e-3 * (1.0 + at.gradient.norm())) ++far;
+    }
+    std::cout << "pupil " << rp << " mm: " << far << " of " << n << " gradients off the differences (cell edges), steepest slope "
+              << worst_slope << "\n";
+    EXPECT_LT(far, n / 1000) << rp;
+  }
 }
 
 TEST(IrisRelief, SceneKeys) {

@@ -19,6 +19,7 @@
 #include <optional>
 
 #include "eyeray/core/errors.hpp"
+#include "eyeray/render/iris_relief.hpp"
 #include "eyeray/render/surfaces.hpp"
 #include "eyeray/scene/json_reader.hpp"
 
@@ -153,7 +154,11 @@ MemoryEstimate estimate_render_memory(const scene::SceneDescription& description
   const double iris = sizeof(float) * static_cast<double>(description.materials.iris_image.size() +
                                                            description.materials.sclera_image.size());
   const double iris_copies = 3.0 + (scene.second_eye ? 2.0 : 1.0) + keys + static_cast<double>(descriptions_held);
-  e.scene_bytes = static_cast<std::uint64_t>(process_bytes + face + iris_copies * iris);
+  // The iris relief's table of heights, one per eye with a procedural iris (iris_relief.hpp).
+  const auto& m = description.materials;
+  const bool relief = m.iris_relief && m.iris_relief_mm > 0.0 && m.iris_texture != "image";
+  const double relief_bytes = relief ? (scene.second_eye ? 2.0 : 1.0) * static_cast<double>(render::IrisRelief::table_bytes) : 0.0;
+  e.scene_bytes = static_cast<std::uint64_t>(process_bytes + face + iris_copies * iris + relief_bytes);
   return e;
 }
 

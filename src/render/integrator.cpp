@@ -579,8 +579,9 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
       x_eye = p_eye.x();
       y_eye = p_eye.y();
       relief_frame = relief->frame(g.pupil_radius_mm, g.iris_radius_mm);
-      h0_mm = relief->height_mm(x_eye, y_eye, relief_frame);
-      const Vec2 gradient = relief->gradient(x_eye, y_eye, h0_mm, relief_frame);
+      const IrisRelief::Sample at = relief->sample(x_eye, y_eye, relief_frame);
+      h0_mm = at.height_mm;
+      const Vec2& gradient = at.gradient;
       const Vec3 w_o = eye.rotation_world_from_eye().transpose() * (-d);
       const double weight = relief->view_weight(x_eye, y_eye, h0_mm, gradient, w_o, relief_frame);
       if (weight == 0.0) return 0.0;  // faces away, or hidden by the relief
