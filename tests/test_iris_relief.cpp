@@ -284,6 +284,8 @@ TEST(IrisRelief, TheTableReproducesTheProceduralHeights) {
               << rms << " (of heights of rms " << rms_height << "), 99 % within " << p99 << ", 99.9 % within " << p999
               << ", worst " << errors.back() << " (relative units; a crypt 1)\n";
     EXPECT_LT(rms, 0.003);
+    EXPECT_LT(p99, 0.01);
+    EXPECT_LT(p999, 0.03);
     for (int k = 0; k < 1000; ++k) {
       const int i = static_cast<int>(uniform() * (render::IrisRelief::radial_intervals + 1));
       const int j = static_cast<int>(uniform() * render::IrisRelief::angular_samples);

@@ -14,13 +14,14 @@ namespace eyeray::render {
 IrisRelief::IrisRelief(const ProceduralIris& iris, double relief_mm) : relief_mm_(relief_mm) {
   if (!(relief_mm > 0.0)) throw std::invalid_argument("IrisRelief: the relief's depth must be > 0");
   heights_.resize(static_cast<std::size_t>(radial_intervals + 1) * angular_samples);
-  // Each node is its own evaluation, so the table is the same on any number of threads.
-  tbb::parallel_for(tbb::blocked_range<int>(0, radial_intervals + 1), [&](const tbb::blocked_range<int>& rings) {
-    for (int i = rings.begin(); i != rings.end(); ++i) {
-      const double s = static_cast<double>(i) / radial_intervals;
-      float* ring = heights_.data() + static_cast<std::size_t>(i) * angular_samples;
-      for (int j = 0; j < angular_samples; ++j)
-        ring[j] = static_cast<float>(iris.relative_height(s, 2.0 * core::pi * j / angular_samples));
+  // By angle: the generator's terms of the angle alone once per column of radii. Each node is
+  // its own evaluation, so the table is the same on any number of threads.
+  tbb::parallel_for(tbb::blocked_range<int>(0, angular_samples, 64), [&](const tbb::blocked_range<int>& angles) {
+    for (int j = angles.begin(); j != angles.end(); ++j) {
+      ProceduralIris::Angle a = iris.angle(2.0 * core::pi * j / angular_samples);
+      for (int i = 0; i <= radial_intervals; ++i)
+        heights_[static_cast<std::size_t>(i) * angular_samples + j] =
+            static_cast<float>(iris.relative_height(static_cast<double>(i) / radial_intervals, a));
     }
   });
   // The interpolant's maximum is its largest node: the marches' exact ceiling.

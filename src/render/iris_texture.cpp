@@ -19,6 +19,9 @@ double lattice(std::uint64_t seed, int octave, long long i, long long j) {
 
 double smooth(double t) { return t * t * (3.0 - 2.0 * t); }
 
+/// phi - centre wrapped into [-pi, pi].
+double wrapped(double phi, double centre) { return std::remainder(phi - centre, 2.0 * core::pi); }
+
 }  // namespace
 
 ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pigment_contrast)
@@ -32,7 +35,7 @@ ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pig
   ruff_depth_ = 0.3;
   core::Pcg32 rng(seed, 0x1715, 0, 0);
   for (double& phase : collarette_phase_) phase = 2.0 * core::pi * rng.next_double();
-  const int crypt_count = light ? 16 : 12;
+  const int crypt_count = light ? 16 : 12;  // <= max_crypts
   for (int i = 0; i < crypt_count; ++i) {
     Crypt c;
     c.s = collarette_s_ + 0.08 + 0.3 * rng.next_double();
@@ -42,7 +45,7 @@ ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pig
     c.depth = (light ? 0.45 : 0.35) * (0.6 + 0.4 * rng.next_double());
     crypts_.push_back(c);
   }
-  const int furrow_count = light ? 4 : 5;
+  const int furrow_count = light ? 4 : 5;  // <= max_furrows
   for (int i = 0; i < furrow_count; ++i) {
     Furrow f;
     f.s = 0.72 + 0.2 * rng.next_double();
@@ -60,7 +63,7 @@ ProceduralIris::ProceduralIris(IrisPreset preset, std::uint64_t seed, double pig
   scale_ = static_cast<double>(ns) * nphi / sum;
 }
 
-double ProceduralIris::value_noise(int octave, double x, double y) const {
+double ProceduralIris::value_noise(int octave, double x, double y, LatticeCell* cell) const {
   // x is periodic with period `period` lattice cells (the angle), y is not.
   const int period = 1 << (octave + 5);  // 32, 64, 128, ... cells around the iris
   const double fx = std::floor(x), fy = std::floor(y);
@@ -69,34 +72,57 @@ double ProceduralIris::value_noise(int octave, double x, double y) const {
   auto at = [&](long long i, long long j) {
     return lattice(seed_, octave, ((i % period) + period) % period, j);
   };
-  const double a = at(i0, j0) + tx * (at(i0 + 1, j0) - at(i0, j0));
-  const double b = at(i0, j0 + 1) + tx * (at(i0 + 1, j0 + 1) - at(i0, j0 + 1));
+  LatticeCell here;
+  if (cell && cell->i0 == i0 && cell->j0 == j0) {
+    here = *cell;
+  } else {
+    here = {i0, j0, at(i0, j0), at(i0 + 1, j0), at(i0, j0 + 1), at(i0 + 1, j0 + 1)};
+    if (cell) *cell = here;
+  }
+  const double a = here.v00 + tx * (here.v10 - here.v00);
+  const double b = here.v01 + tx * (here.v11 - here.v01);
   return a + ty * (b - a);
 }
 
-namespace {
-/// phi - centre wrapped into [-pi, pi].
-double wrapped(double phi, double centre) { return std::remainder(phi - centre, 2.0 * core::pi); }
-}  // namespace
+double ProceduralIris::raw(double s, double phi) const {
+  Angle a = angle(phi);
+  return evaluate(s, a, nullptr);
+}
 
-double ProceduralIris::raw(double s, double phi) const { return evaluate(s, phi, nullptr); }
-
-double ProceduralIris::evaluate(double s, double phi, double* height) const {
-  const double u = phi / (2.0 * core::pi);  // in [0, 1)
+ProceduralIris::Angle ProceduralIris::angle(double phi) const {
+  Angle a{};
+  a.phi = phi;
+  a.u = phi / (2.0 * core::pi);  // in [0, 1)
   // The wavy collarette, a third of the way out (periodic in phi).
-  const double collarette = collarette_s_ + 0.03 * std::sin(7.0 * phi + collarette_phase_[0]) +
-                            0.02 * std::sin(12.0 * phi + collarette_phase_[1]) +
-                            0.012 * std::sin(23.0 * phi + collarette_phase_[2]);
+  a.collarette_s = collarette_s_ + 0.03 * std::sin(7.0 * phi + collarette_phase_[0]) +
+                   0.02 * std::sin(12.0 * phi + collarette_phase_[1]) +
+                   0.012 * std::sin(23.0 * phi + collarette_phase_[2]);
+  for (std::size_t k = 0; k < crypts_.size(); ++k) a.crypt_dphi[k] = wrapped(phi, crypts_[k].phi);
+  for (std::size_t k = 0; k < furrows_.size(); ++k) {
+    const Furrow& f = furrows_[k];
+    auto& t = a.furrows[k];
+    t.dphi = wrapped(phi, f.phi);
+    if (std::abs(t.dphi) >= f.half_extent) continue;  // not over this furrow's arc
+    t.centre_s = f.s + 0.008 * std::sin(6.0 * phi + f.wave_phase);
+    t.taper = std::cos(0.5 * core::pi * t.dphi / f.half_extent);
+  }
+  // The pupillary ruff's crenellated edge.
+  a.ruff_edge = 0.035 + 0.015 * value_noise(1, a.u * 64.0, 0.5);
+  return a;
+}
+
+double ProceduralIris::evaluate(double s, Angle& a, double* height) const {
+  const double phi = a.phi, u = a.u, collarette = a.collarette_s;
   const bool pupillary_zone = s < collarette;
   // Radial fibres that wave: the angle is displaced by a slow noise field that changes along
   // the radius, then thin ridges of noise stretched along the radius (many cells around, few
   // radially) are the fibres; finer in the pupillary zone.
-  const double wave = 0.005 * (value_noise(0, u * 32.0, s * 2.5) - 0.5) + 0.002 * std::sin(2.0 * core::pi * 3.0 * s + 5.0 * phi);
+  const double wave = 0.005 * (value_noise(0, u * 32.0, s * 2.5, &a.wave_cell) - 0.5) + 0.002 * std::sin(2.0 * core::pi * 3.0 * s + 5.0 * phi);
   const double uw = u + wave;
   double fibres = 0.0;
   for (int octave = 2; octave < 4; ++octave) {
     const int period = 1 << (octave + 5);  // 128, 256 cells around
-    const double n = value_noise(octave, uw * period, s * (pupillary_zone ? 6.0 : 3.0) * (octave - 1));
+    const double n = value_noise(octave, uw * period, s * (pupillary_zone ? 6.0 : 3.0) * (octave - 1), &a.fibre_cells[octave - 2]);
     const double ridge = 1.0 - std::abs(2.0 * n - 1.0);  // 1 on the fibre's axis
     fibres += (octave == 2 ? 0.6 : 0.4) * ridge * ridge * ridge;
   }
@@ -111,9 +137,10 @@ double ProceduralIris::evaluate(double s, double phi, double* height) const {
   if (height) relief += relief_collarette * std::exp(-0.5 * d * d);
   if (pupillary_zone) value -= pigment_contrast_ * 0.12 * (1.0 - s / collarette);
   // Crypts beyond the collarette: dark lacunae (fibres fade in them) with brighter rims.
-  for (const auto& c : crypts_) {
+  for (std::size_t k = 0; k < crypts_.size(); ++k) {
+    const Crypt& c = crypts_[k];
     if (std::abs(s - c.s) >= 1.4 * c.half_width_s) continue;
-    const double dphi = wrapped(phi, c.phi);
+    const double dphi = a.crypt_dphi[k];
     const double r2 = std::pow((s - c.s) / c.half_width_s, 2) + std::pow(dphi / c.half_width_phi, 2);
     if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 0.5) + 0.5 * fibre_contrast_ * fibres * (1.0 - r2);
     else if (r2 < 1.96) value += 0.4 * c.depth * std::exp(-std::pow((std::sqrt(r2) - 1.0) / 0.12, 2));
@@ -127,17 +154,16 @@ double ProceduralIris::evaluate(double s, double phi, double* height) const {
     }
   }
   // Contraction furrows: thin dark concentric arcs near the outer edge, tapering at their ends.
-  for (const auto& f : furrows_) {
-    const double dphi = wrapped(phi, f.phi);
-    if (std::abs(dphi) >= f.half_extent) continue;
-    const double centre_s = f.s + 0.008 * std::sin(6.0 * phi + f.wave_phase);
-    const double ds = (s - centre_s) / 0.01;
-    const double taper = std::cos(0.5 * core::pi * dphi / f.half_extent);
+  for (std::size_t k = 0; k < furrows_.size(); ++k) {
+    const Furrow& f = furrows_[k];
+    if (std::abs(a.furrows[k].dphi) >= f.half_extent) continue;
+    const double ds = (s - a.furrows[k].centre_s) / 0.01;
+    const double taper = a.furrows[k].taper;
     value -= f.depth * std::exp(-ds * ds) * taper;
     if (height) relief -= relief_furrow * (f.depth / 0.4) * std::exp(-0.25 * ds * ds) * taper;
   }
   // The pupillary ruff: a dark crenellated rim at the pupil's edge.
-  const double ruff_edge = 0.035 + 0.015 * value_noise(1, u * 64.0, 0.5);
+  const double ruff_edge = a.ruff_edge;
   if (s < ruff_edge + 0.02)
     value *= 1.0 - pigment_contrast_ * ruff_depth_ * std::clamp((ruff_edge + 0.02 - s) / 0.02, 0.0, 1.0);
   if (height) {
@@ -153,8 +179,13 @@ double ProceduralIris::evaluate(double s, double phi, double* height) const {
 }
 
 double ProceduralIris::relative_height(double s, double phi) const {
+  Angle a = angle(phi);
+  return relative_height(s, a);
+}
+
+double ProceduralIris::relative_height(double s, Angle& a) const {
   double height = 0.0;
-  evaluate(std::clamp(s, 0.0, 1.0), phi, &height);
+  evaluate(std::clamp(s, 0.0, 1.0), a, &height);
   return height;
 }
 

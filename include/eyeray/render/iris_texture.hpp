@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace eyeray::render {
@@ -42,6 +43,29 @@ class ProceduralIris {
   /// [0, 1]. The scale in mm: iris_relief.hpp.
   double relative_height(double s, double phi) const;
 
+  /// The features' terms that depend on the angle alone (the collarette's radius, each crypt's
+  /// and furrow's angular offset, the ruff's edge), so that a column of radii at one angle
+  /// computes them once (the relief's table, iris_relief.hpp), and the noise's lattice cell
+  /// last used there (its corner values, reused while the radii stay in it):
+  /// relative_height(s, a) for a = angle(phi) is relative_height(s, phi), bit for bit.
+  static constexpr int max_crypts = 16, max_furrows = 5;
+  struct LatticeCell {
+    long long i0 = std::numeric_limits<long long>::min(), j0 = 0;  // none yet
+    double v00 = 0, v10 = 0, v01 = 0, v11 = 0;
+  };
+  struct Angle {
+    LatticeCell wave_cell, fibre_cells[2];
+    double phi, u;
+    double collarette_s;
+    double ruff_edge;
+    double crypt_dphi[max_crypts];
+    struct Furrow {
+      double dphi, centre_s, taper;
+    } furrows[max_furrows];
+  };
+  Angle angle(double phi) const;
+  double relative_height(double s, Angle& a) const;
+
   /// The relief's features, relative to a crypt's depth (chosen by appearance: iris feature
   /// sizes in mm were not found, nir-optics.md section 3).
   static constexpr double relief_fibres = 0.25, relief_collarette = 0.45, relief_crypt_lip = 0.15,
@@ -57,8 +81,9 @@ class ProceduralIris {
   };
   double raw(double s, double phi) const;
   /// The reflectance before normalisation, and (when `height` is given) the relief there.
-  double evaluate(double s, double phi, double* height) const;
-  double value_noise(int octave, double x, double y) const;  // periodic in x
+  double evaluate(double s, Angle& a, double* height) const;
+  /// Periodic in x; `cell`, when given, caches the lattice's corner values.
+  double value_noise(int octave, double x, double y, LatticeCell* cell = nullptr) const;
   IrisPreset preset_;
   std::uint64_t seed_;
   std::vector<Crypt> crypts_;
