@@ -174,18 +174,19 @@ TEST(RenderMemory, ARenderThatCannotFitIsRefusedBeforeAnythingIsWritten) {
   const auto s = scene::build_scene(d);
   const auto outputs = pipeline::RenderOutputs::render_job(false);
   const auto estimate = pipeline::estimate_render_memory(d, s, outputs);
-  // 16 MB for the process and 53.6 bytes per pixel (while normals.exr is written).
+  // 16 MB for the process, the iris relief's table (4-byte floats on 513 rings x 4096 angles,
+  // 8.4 MB: the relief is on by default) and 53.6 bytes per pixel (while normals.exr is written).
   EXPECT_EQ(estimate.peak_phase, "normals.exr");
   EXPECT_NEAR(estimate.bytes_per_pixel, 4.0 + 16.0 + 4.0 * 0.7 * 12.0, 1e-12);
-  EXPECT_EQ(estimate.total_bytes(), 16000000u + static_cast<std::uint64_t>(std::ceil(53.6 * 192)));
+  EXPECT_EQ(estimate.total_bytes(), 16000000u + 4u * 513u * 4096u + static_cast<std::uint64_t>(std::ceil(53.6 * 192)));
 
   const TempDir dir;
   pipeline::RenderJobOptions options;
   options.output_directory = dir / "out";
   options.available_memory = pipeline::AvailableMemory{estimate.total_bytes() - 1, "a test's limit"};
   EXPECT_EQ(refusal([&] { pipeline::run_render_job(d, s, options); }),
-            "camera.resolution_px = [16, 12]: the render needs about 16 MB (53.6 bytes per pixel at its peak, writing "
-            "normals.exr, and 16 MB for the scene), more than the 16 MB available (a test's limit); outputs: "
+            "camera.resolution_px = [16, 12]: the render needs about 24.4 MB (53.6 bytes per pixel at its peak, writing "
+            "normals.exr, and 24.4 MB for the scene), more than the 24.4 MB available (a test's limit); outputs: "
             "radiance.exr, image.png, overlay.png, image16.png, labels.png, eyes.png, coverage.exr, depth.exr, "
             "normals.exr. Render fewer pixels (camera.resolution_px, with the intrinsics scaled)");
   EXPECT_FALSE(fs::exists(dir / "out"));
@@ -205,7 +206,7 @@ TEST(RenderMemory, DatasetsAndSequencesAreRefusedBeforeAnythingIsWritten) {
   options.output_directory = dir / "dataset";
   options.available_memory = tiny;
   const std::string dataset = refusal([&] { pipeline::run_dataset(spec, options); });
-  EXPECT_EQ(dataset.rfind("sample 0: camera.resolution_px = [640, 480]: the render needs about 32.3 MB", 0), 0u) << dataset;
+  EXPECT_EQ(dataset.rfind("sample 0: camera.resolution_px = [640, 480]: the render needs about 40.7 MB", 0), 0u) << dataset;  // with the relief's table
   // The dataset's files only: the image, the labels (the truth is no image).
   EXPECT_NE(dataset.find("writing labels.png"), std::string::npos) << dataset;
   EXPECT_NE(dataset.find("outputs: image.png, labels.png."), std::string::npos) << dataset;
@@ -255,7 +256,7 @@ TEST(RenderMemory, TheCliRefusesARenderThatCannotFit) {
   EXPECT_EQ(WEXITSTATUS(status), 2);
   const std::string err = read_text(dir / "err");
   EXPECT_NE(err.find("camera.resolution_px = [16384, 16384]: the render needs about 14.4 GB (53.6 bytes per pixel at "
-                     "its peak, writing normals.exr, and 16 MB for the scene), more than the 2.05 GB available (RLIMIT_AS)"),
+                     "its peak, writing normals.exr, and 24.4 MB for the scene), more than the 2.05 GB available (RLIMIT_AS)"),
             std::string::npos)
       << err;
   EXPECT_FALSE(fs::exists(dir / "out"));
