@@ -3,6 +3,7 @@
 #include "eyeray/render/iris_texture.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "eyeray/core/math.hpp"
 #include "eyeray/core/rng.hpp"
@@ -97,7 +98,8 @@ ProceduralIris::Angle ProceduralIris::angle(double phi) const {
   a.collarette_s = collarette_s_ + 0.03 * std::sin(7.0 * phi + collarette_phase_[0]) +
                    0.02 * std::sin(12.0 * phi + collarette_phase_[1]) +
                    0.012 * std::sin(23.0 * phi + collarette_phase_[2]);
-  for (std::size_t k = 0; k < crypts_.size(); ++k) a.crypt_dphi[k] = wrapped(phi, crypts_[k].phi);
+  // Each crypt's offset when first needed (evaluate: only radii near the crypt need it).
+  for (std::size_t k = 0; k < crypts_.size(); ++k) a.crypt_dphi[k] = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t k = 0; k < furrows_.size(); ++k) {
     const Furrow& f = furrows_[k];
     auto& t = a.furrows[k];
@@ -140,6 +142,7 @@ double ProceduralIris::evaluate(double s, Angle& a, double* height) const {
   for (std::size_t k = 0; k < crypts_.size(); ++k) {
     const Crypt& c = crypts_[k];
     if (std::abs(s - c.s) >= 1.4 * c.half_width_s) continue;
+    if (std::isnan(a.crypt_dphi[k])) a.crypt_dphi[k] = wrapped(phi, c.phi);
     const double dphi = a.crypt_dphi[k];
     const double r2 = std::pow((s - c.s) / c.half_width_s, 2) + std::pow(dphi / c.half_width_phi, 2);
     if (r2 < 1.0) value -= c.depth * std::pow(1.0 - r2, 0.5) + 0.5 * fibre_contrast_ * fibres * (1.0 - r2);

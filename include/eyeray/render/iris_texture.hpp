@@ -58,7 +58,7 @@ class ProceduralIris {
     double phi, u;
     double collarette_s;
     double ruff_edge;
-    double crypt_dphi[max_crypts];
+    double crypt_dphi[max_crypts];  ///< NaN until first needed
     struct Furrow {
       double dphi, centre_s, taper;
     } furrows[max_furrows];
