@@ -94,6 +94,7 @@ std::array<RegionNoise, regions.size()> measure(const std::string& name, bool pa
   if (const char* v = std::getenv("EYERAY_NOISE_BRANCHES")) s.render.first_bounce_branches = std::atoi(v);
   if (const char* v = std::getenv("EYERAY_NOISE_LIGHT_BRANCHES")) s.render.first_bounce_light_branches = std::atoi(v);
   if (const char* v = std::getenv("EYERAY_NOISE_DIRECT_ALL")) s.render.direct_light_every_sample = std::atoi(v) != 0;
+  if (const char* v = std::getenv("EYERAY_NOISE_IRIS_DIRECT_ALL")) s.render.iris_direct_light_every_sample = std::atoi(v) != 0;
   if (const char* v = std::getenv("EYERAY_NOISE_BOUNCES")) s.render.max_bounces = std::atoi(v);
   if (std::getenv("EYERAY_NOISE_SMOOTH_SKIN")) s.materials.skin_detail.pore_depth_mm = s.materials.skin_detail.line_depth_mm = 0.0;
   const eyeray::pipeline::SceneRenderer renderer(d, s);

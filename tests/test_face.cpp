@@ -399,11 +399,15 @@ TEST(Face, RenderConsistencyHoldsWithTheFace) {
       }
     ASSERT_GT(area, 0.5);
     // A glint whose centre is visible can still be cut by a lash crossing its image: its
-    // visible part's centroid is then not the glint's. Those (covering less than 90 % of the
-    // image ellipse's area) are left out.
+    // visible part's centroid is then not the glint's. For those (covering less than 90 % of
+    // the image ellipse's area) the check is what the truth says: the centre's pixel shows
+    // the glint.
     const double expected_area = eyeray::core::pi * g.image_ellipse->semi_major * g.image_ellipse->semi_minor;
     if (area < 0.9 * expected_area) {
       std::cout << "glint of led " << g.led_index << " partly hidden: " << area << " of " << expected_area << " px^2\n";
+      const int cx = static_cast<int>(std::floor(g.p_img->x())) - r.x0, cy = static_cast<int>(std::floor(g.p_img->y())) - r.y0;
+      EXPECT_GT(gc.glint[cy * r.width + cx], 0.0f) << "led " << g.led_index;
+      ++glints;
       continue;
     }
     EXPECT_LT((Vec2(sx / area, sy / area) - *g.p_img).norm(), 0.3) << "led " << g.led_index;

@@ -182,6 +182,7 @@ const std::map<std::string, Value>& values() {
       {"render.first_bounce_branches", [](const D& d) { return Json(d.render.first_bounce_branches); }},
       {"render.first_bounce_light_branches", [](const D& d) { return Json(d.render.first_bounce_light_branches); }},
       {"render.direct_light_every_sample", [](const D& d) { return Json(d.render.direct_light_every_sample); }},
+      {"render.iris_direct_light_every_sample", [](const D& d) { return Json(d.render.iris_direct_light_every_sample); }},
       {"render.seed", [](const D& d) { return Json(d.render.seed); }},
       {"render.image_index", [](const D& d) { return Json(d.render.image_index); }},
       {"render.max_bounces", [](const D& d) { return Json(d.render.max_bounces); }},

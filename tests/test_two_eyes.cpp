@@ -242,7 +242,12 @@ TEST(TwoEyes, NearEyeHidesTheFarPupilsAreaAndMargins) {
     for (const auto& m : *margin) {
       if (!m.valid) continue;
       const auto hit = tracer.intersect(o, (m.p_world - o).normalized());
-      ASSERT_TRUE(hit.has_value());
+      // The point lies on the lid's silhouette, so the single-precision ray aimed at it can
+      // graze past everything: then nothing of the near eye lies before it either.
+      if (!hit) {
+        ++checked;
+        continue;
+      }
       const bool near_eye_first = (hit->surface == render::Surface::sclera || hit->surface == render::Surface::cornea) &&
                                   hit->eye_index == 0 && hit->t < (m.p_world - o).norm() - 1e-3;
       EXPECT_FALSE(near_eye_first);

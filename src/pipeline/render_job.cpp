@@ -249,6 +249,7 @@ RenderJobReport run_render_job(const scene::SceneDescription& description, const
       {"first_bounce_branches", integrator.first_bounce_branches_in_effect()},
       {"first_bounce_light_branches", integrator.first_bounce_light_branches_in_effect()},
       {"direct_light_every_sample", rs.direct_light_every_sample},
+      {"iris_direct_light_every_sample", rs.iris_direct_light_every_sample},
       {"seed", rs.seed},
       {"image_index", rs.image_index},
       {"max_bounces", rs.max_bounces},

@@ -606,9 +606,13 @@ double Integrator::shade_subsurface(const SurfaceHit& hit, const Vec3& d, double
 
 double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow& row, const Vec3& d, double beta,
                                         PathState st, core::Pcg32& rng) const {
-  if (!st.shade_diffuse) return 0.0;
   const bool first_diffuse = st.camera_chain;
-  if (first_diffuse) {
+  // With iris_direct_light_every_sample every camera sample estimates the direct light here
+  // with weight 1 (the mean over spp samples), the shading samples alone the bounce with
+  // weight spp / K: two unbiased estimates of the two parts of the pixel integral.
+  const bool direct_every = first_diffuse && settings_.iris_direct_light_every_sample;
+  if (!st.shade_diffuse && !direct_every) return 0.0;
+  if (first_diffuse && !direct_every) {
     beta *= st.shading_weight;
     st.roulette_scale = st.shading_weight;
   }
@@ -718,6 +722,11 @@ double Integrator::shade_through_cornea(const SurfaceHit& hit, const SurfaceRow&
     }
   }
   // A Lambertian bounce (roulette before the direction is drawn: its weight needs none).
+  if (!st.shade_diffuse) return radiance;  // a sample of the direct light only
+  if (direct_every) {
+    beta *= st.shading_weight;
+    st.roulette_scale *= st.shading_weight;
+  }
   if (st.bounces + 1 > settings_.max_bounces || albedo == 0.0) return radiance;
   if (!light_branch_goes_on(beta, st)) return radiance;
   const int full = first_diffuse ? first_bounce_branches() : 1;

@@ -41,10 +41,12 @@ struct EyelidParameters {
   double thickness_mm = 1.8;         ///< lid thickness at the margin
   /// How far the margin bulges into the fissure beyond the lid's inner surface: its profile
   /// is a half ellipse with semi-axes thickness/2 (across the lid) and this (along the eye).
-  /// thickness/2 is a round margin; real margins are a flat strip between a rounded anterior
-  /// and a sharp posterior edge, so the default is flatter (by appearance; the margin's
-  /// shape was not found measured, nir-optics.md §7).
-  double margin_bulge_mm = 0.4;
+  /// thickness/2 (the default) is a round margin; real margins are a flat strip between a
+  /// rounded anterior and a sharp posterior edge, which a smaller value gives (the margin's
+  /// shape was not found measured, nir-optics.md §7). The tear meniscus meets a flat margin
+  /// at a contact angle that lets its free surface dip into the lid's mesh near the contact
+  /// (docs/eyelids.md), so the default stays round.
+  double margin_bulge_mm = 0.9;
   double extent_deg = 75.0;          ///< lids reach this far from the forward direction
   /// The tear meniscus along each margin (see Eyelids::meniscus_profile): its height on the
   /// eye beyond the margin's edge at the fissure's middle; mean of the literature's

@@ -81,6 +81,12 @@ struct RenderSettings {
   /// spp samples: at lashes' shadows and the skin's edges, where a pixel's 16 shading samples
   /// straddle a shadow, it is most of a region's RMS noise. The iris and the pupil keep K.
   bool direct_light_every_sample = false;
+  /// The same at the iris: every camera sample whose specular chain reaches the iris
+  /// estimates its LEDs' direct light through the cornea (manifold NEE, with the relief's
+  /// masking and shadowing) with weight 1; the bounce stays the shading samples'. The iris's
+  /// relief varies within a pixel (7.8 um cells, pixels of some 40 um), so its pixel integral
+  /// needs more positions than the K shading samples give.
+  bool iris_direct_light_every_sample = true;
 };
 
 }  // namespace eyeray::render

@@ -25,6 +25,8 @@ void parse_render(ObjectReader r, const std::filesystem::path& base_directory, d
   rs.first_bounce_light_branches =
       r.integer("first_bounce_light_branches", defaults.render.first_bounce_light_branches, 1, 16);
   rs.direct_light_every_sample = r.boolean("direct_light_every_sample", defaults.render.direct_light_every_sample);
+  rs.iris_direct_light_every_sample =
+      r.boolean("iris_direct_light_every_sample", defaults.render.iris_direct_light_every_sample);
   rs.seed = static_cast<std::uint64_t>(r.integer("seed", static_cast<int>(defaults.render.seed), 0, 2147483647));
   rs.image_index = static_cast<std::uint64_t>(r.integer("image_index", static_cast<int>(defaults.render.image_index), 0, 2147483647));
   rs.max_bounces = r.integer("max_bounces", defaults.render.max_bounces, 0, 64);
